@@ -1,0 +1,31 @@
+//! Records the build's provenance (crate version, git commit, Ipopt version) so that every
+//! report the tools write can say what produced it. See `lbmpc::provenance`.
+
+use std::process::Command;
+
+fn git(args: &[&str]) -> Option<String> {
+    let out = Command::new("git").args(args).output().ok()?;
+    if !out.status.success() {
+        return None;
+    }
+    let s = String::from_utf8(out.stdout).ok()?.trim().to_string();
+    (!s.is_empty()).then_some(s)
+}
+
+fn main() {
+    let commit = git(&["rev-parse", "HEAD"]).unwrap_or_else(|| "unknown".into());
+    let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).is_some();
+    // Ipopt's version comes from ipopt-sys's build script through `links = "ipopt"`.
+    let ipopt = std::env::var("DEP_IPOPT_VERSION").unwrap_or_else(|_| "unknown".into());
+    println!("cargo:rustc-env=LBMPC_GIT_COMMIT={commit}");
+    println!("cargo:rustc-env=LBMPC_GIT_DIRTY={dirty}");
+    println!("cargo:rustc-env=LBMPC_IPOPT_VERSION={ipopt}");
+    if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
+        println!("cargo:rerun-if-changed={dir}/HEAD");
+        println!("cargo:rerun-if-changed={dir}/index");
+        if let Some(head_ref) = git(&["symbolic-ref", "-q", "HEAD"]) {
+            println!("cargo:rerun-if-changed={dir}/{head_ref}");
+        }
+    }
+    println!("cargo:rerun-if-changed=build.rs");
+}

@@ -1,0 +1,14 @@
+//! # lbmpc
+//!
+//! Learning-based model predictive control of building HVAC (Mostafavi et al., IFAC CPHS
+//! 2022): a lumped RC zone model plus small neural networks for the unknown supply-air
+//! dynamics, identified online by moving horizon estimation, and an economic MPC that uses
+//! the freshly identified model. Both are Radau-collocated NLPs solved by Ipopt.
+//!
+//! The technical reference is `DESIGN.md` of the project; symbols and units follow it.
+
+pub mod model;
+pub mod nlp;
+pub mod provenance;
+
+pub use provenance::Provenance;
