@@ -7,6 +7,7 @@
 //!
 //! The technical reference is `DESIGN.md` of the project; symbols and units follow it.
 
+pub mod collocation;
 pub mod model;
 pub mod nlp;
 pub mod provenance;
