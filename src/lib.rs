@@ -10,5 +10,7 @@
 pub mod model;
 pub mod nlp;
 pub mod provenance;
+pub mod schedule;
+pub mod weather;
 
 pub use provenance::Provenance;
