@@ -129,3 +129,16 @@ fn covers_may_to_july_with_daylight_and_dark_nights() {
         );
     }
 }
+
+#[test]
+fn june_beam_and_diffuse_split_is_miami_like() {
+    // Miami TMY3 June means: DNI 3.54, DHI 2.90 kWh/m² per day.
+    let w = Weather::embedded_june_miami();
+    let june0 = Calendar::day_of_year(6, 1).unwrap() * 24;
+    let june = &w.hourly()[june0..june0 + 30 * 24];
+    let dni = june.iter().map(|r| r.dni_w_per_m2).sum::<f64>() / 30.0 / 1000.0;
+    let dhi = june.iter().map(|r| r.dhi_w_per_m2).sum::<f64>() / 30.0 / 1000.0;
+    println!("embedded June daily DNI {dni:.3}, DHI {dhi:.3} kWh/m²");
+    assert!((dni - 3.54).abs() < 0.1, "{dni}");
+    assert!((dhi - 2.90).abs() < 0.15, "{dhi}");
+}

@@ -151,3 +151,17 @@ fn no_beam_on_facades_when_the_sun_is_down() {
         assert_eq!(i, 0.5 * s.dhi_w_per_m2 + 0.1 * s.ghi_w_per_m2);
     }
 }
+
+#[test]
+fn several_facades_at_once_match_one_by_one() {
+    let w = Weather::embedded_june_miami();
+    let az = [NORTH, EAST, SOUTH, WEST];
+    for h in [6.5, 9.0, 12.4, 15.0, 19.0] {
+        let t = june(7, h);
+        let mut out = [0.0; 4];
+        w.facade_irradiances_into(t, &az, &mut out);
+        for (o, a) in out.iter().zip(az) {
+            assert_eq!(*o, w.facade_irradiance_w_per_m2(t, a));
+        }
+    }
+}

@@ -17,8 +17,11 @@
 //!   incommensurate periods (a 6.1-day synoptic cycle and a 2.3-day one):
 //!   k_d = clamp(0.68 + 0.15 sin(2π d / 6.1) + 0.08 sin(2π d / 2.3 + 1.3), 0.3, 1).
 //!   Clouds remove beam light faster than global light: GHI = S·k_d·GHI_cs,
-//!   DNI = S·k_d²·DNI_cs and DHI = GHI − DNI·sin α = S·(k_d·DHI_cs + (k_d − k_d²)·DNI_cs·sin α),
-//!   so GHI = DNI·sin α + DHI holds at every instant and all three are ≥ 0.
+//!   DNI = S·k_d^p·DNI_cs and DHI = GHI − DNI·sin α = S·(k_d·DHI_cs + (k_d − k_d^p)·DNI_cs·sin α),
+//!   so GHI = DNI·sin α + DHI holds at every instant and all three are ≥ 0 (k_d^p ≤ k_d).
+//!   The beam exponent p = 2.75 makes June's mean daily DNI 3.53 kWh/m² (Miami TMY3:
+//!   3.54) and DHI 2.97 kWh/m² (TMY3: 2.90); with p = 2 the beam share was 28 % too high,
+//!   which would overstate the facade loads.
 //! * **Scale** S: one factor for the year, chosen so that the mean daily GHI over June
 //!   (1-30 June) is exactly 5.54 kWh/m² (the Miami TMY3 June mean).
 //!
@@ -55,6 +58,9 @@ pub const JUNE_MEAN_DAILY_GHI_KWH_PER_M2: f64 = 5.54;
 /// ASHRAE June clear-sky coefficients: apparent extraterrestrial irradiance A (W/m²),
 /// optical depth B, diffuse ratio C.
 const ASHRAE_JUNE: (f64, f64, f64) = (1088.0, 0.205, 0.134);
+
+/// Beam exponent p: DNI = S·k_d^p·DNI_cs (see the module documentation).
+pub const BEAM_EXPONENT: f64 = 2.75;
 
 /// Sub-intervals per hour for the hour-mean integration.
 const SUBSTEPS: usize = 60;
@@ -93,7 +99,7 @@ fn unscaled_irradiance(t_s: f64) -> [f64; 3] {
     let dhi_cs = c * dni_cs;
     let k = clearness((t_s / DAY_S).floor() as i64);
     let ghi = k * (dni_cs * sin_alt + dhi_cs);
-    let dni = k * k * dni_cs;
+    let dni = k.powf(BEAM_EXPONENT) * dni_cs;
     [ghi, dni, ghi - dni * sin_alt]
 }
 

@@ -230,7 +230,7 @@ pub fn parse_epw(text: &str, path: &Path) -> Result<EpwData, EpwError> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
     for (line, raw) in lines.by_ref() {
         let fields: Vec<&str> = raw.split(',').collect();
-        match fields[0].trim() {
+        match fields[0].trim_start_matches('\u{feff}').trim() {
             "LOCATION" => location = Some(parse_location(&fields, line, path)?),
             "DATA PERIODS" => {
                 calendar = Some(parse_data_periods(&fields, line, path)?);
@@ -460,4 +460,59 @@ fn parse_data_periods(fields: &[&str], line: usize, path: &Path) -> Result<Calen
         return Err(bad("end date", get(6), "the period must end on 12/31"));
     }
     Ok(Calendar { first_weekday })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A synthetic year: T = day + hour/100, GHI = 10·hour in daytime, DNI = GHI/2,
+    /// DHI = GHI/4; with a byte-order mark and CRLF line ends.
+    fn synthetic() -> String {
+        let mut s = String::from("\u{feff}LOCATION,Test,XX,YY,src,0,10.5,-20.25,-2.0,5\r\n");
+        s.push_str("COMMENTS 1,none\r\nDATA PERIODS,1,1,Data,Monday, 1/ 1,12/31\r\n");
+        for r in 0..HOURS_PER_YEAR {
+            let (m, d) = Calendar::TMY3.month_day((r / 24) as f64 * 86_400.0);
+            let h = r % 24 + 1;
+            let ghi = if (7..=18).contains(&h) { 10 * h } else { 0 };
+            let t = (r / 24) as f64 / 10.0 + h as f64 / 100.0;
+            s.push_str(&format!(
+                "1999,{m},{d},{h},0,src,{t},0,50,101000,0,0,300,{ghi},{},{},0\r\n",
+                ghi as f64 / 2.0,
+                ghi as f64 / 4.0
+            ));
+        }
+        s
+    }
+
+    #[test]
+    fn parses_a_synthetic_year() {
+        let data = parse_epw(&synthetic(), Path::new("synthetic.epw")).unwrap();
+        assert_eq!(
+            data.location,
+            Location {
+                latitude_deg: 10.5,
+                longitude_deg: -20.25,
+                utc_offset_h: -2.0
+            }
+        );
+        assert_eq!(data.calendar.first_weekday, Weekday::Monday);
+        assert_eq!(data.records.len(), HOURS_PER_YEAR);
+        let r = data.records[24 + 11]; // 2 January, hour 12
+        assert_eq!(r.t_amb_c, 0.1 + 0.12);
+        assert_eq!(
+            (r.ghi_w_per_m2, r.dni_w_per_m2, r.dhi_w_per_m2),
+            (120.0, 60.0, 30.0)
+        );
+    }
+
+    #[test]
+    fn names_the_field_of_a_bad_value() {
+        let text = synthetic().replacen(",0.01,", ",abc,", 1);
+        let err = parse_epw(&text, Path::new("bad.epw")).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "bad.epw:4: field 7 (dry-bulb temperature): `abc` is not a number"
+        );
+    }
 }

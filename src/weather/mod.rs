@@ -251,6 +251,17 @@ impl Weather {
         facade_irradiance_from(&self.sun_position(t_s), &self.at(t_s), azimuth_deg)
     }
 
+    /// Irradiance on several facades at once (one sun position and one weather sample),
+    /// written into `out` (filled up to the shorter length; no allocation, for the plant's
+    /// integrator).
+    pub fn facade_irradiances_into(&self, t_s: f64, azimuths_deg: &[f64], out: &mut [f64]) {
+        let sun = self.sun_position(t_s);
+        let sample = self.at(t_s);
+        for (o, az) in out.iter_mut().zip(azimuths_deg) {
+            *o = facade_irradiance_from(&sun, &sample, *az);
+        }
+    }
+
     /// `n` point samples at t0_s, t0_s + dt_s, … (e.g. the models' 5-minute inputs).
     pub fn sample(&self, t0_s: f64, n: usize, dt_s: f64) -> Vec<WeatherSample> {
         (0..n).map(|k| self.at(t0_s + k as f64 * dt_s)).collect()
