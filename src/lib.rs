@@ -11,5 +11,7 @@ pub mod collocation;
 pub mod model;
 pub mod nlp;
 pub mod provenance;
+pub mod schedule;
+pub mod weather;
 
 pub use provenance::Provenance;
