@@ -12,6 +12,7 @@ pub mod model;
 pub mod nlp;
 pub mod provenance;
 pub mod schedule;
+pub mod transcription;
 pub mod weather;
 
 pub use provenance::Provenance;

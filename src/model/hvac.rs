@@ -1,0 +1,47 @@
+//! The layout contract shared by the learned model and the plant model, so that one
+//! economic MPC serves both (LBMPC and EXMPC).
+
+use crate::transcription::CollocationModel;
+
+/// A building HVAC model in the transcription's layout, with these invariants (n zones):
+/// - the first n continuous states are the zone (air) temperatures T_z,i in °C;
+/// - inputs u = [T_cs, T_zs,1..n] (supervisory setpoints, °C);
+/// - outputs y = [T_mix, T_sc, T_sh,1..n, P_c W, P_h W] (see [`HvacOutputs`]).
+pub trait HvacModel: CollocationModel + Send + Sync {
+    /// Number of zones n.
+    fn n_zones(&self) -> usize;
+}
+
+/// Indices into the output vector of an [`HvacModel`] with n zones.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HvacOutputs {
+    /// Number of zones.
+    pub n: usize,
+}
+
+impl HvacOutputs {
+    /// Mixed-air temperature T_mix.
+    pub const T_MIX: usize = 0;
+    /// Cooling-coil supply temperature T_sc.
+    pub const T_SC: usize = 1;
+    /// Reheat supply temperature T_sh,i of zone i.
+    pub fn t_sh(&self, i: usize) -> usize {
+        2 + i
+    }
+    /// Cooling-coil power P_c in W.
+    pub fn p_c(&self) -> usize {
+        2 + self.n
+    }
+    /// Reheat-coil power P_h in W (all zones).
+    pub fn p_h(&self) -> usize {
+        3 + self.n
+    }
+    /// Length of the output vector.
+    pub fn len(&self) -> usize {
+        4 + self.n
+    }
+    /// Never empty: T_mix, T_sc, P_c and P_h are always there.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+}

@@ -1,0 +1,498 @@
+//! Building a transcribed problem: variable layout, dynamics elements, extra terms.
+
+use std::ops::Range;
+
+use thiserror::Error;
+
+use super::assembly::{CollocationNlp, Element, Quad, Target};
+use super::model::{CollocationModel, ModelDims, SharedMap};
+use super::Src;
+use crate::collocation::Radau;
+
+/// Whether a block of quantities is optimised or held as data.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Freedom {
+    /// Decision variables.
+    Free,
+    /// Fixed data, set with the problem's setters; removed from the NLP.
+    Fixed,
+}
+
+/// Shape of a transcription: horizon, sample time, degree and which blocks are free.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OcpSpec {
+    /// Number of sample intervals K (nodes 0..=K).
+    pub intervals: usize,
+    /// Sample time Δt in seconds.
+    pub dt_s: f64,
+    /// Radau collocation degree d (1-5).
+    pub degree: usize,
+    /// The states at node 0 (free in the MHE, the measured state in the MPC).
+    pub initial_state: Freedom,
+    /// The inputs u_0..u_{K−1} (free in the MPC, measured setpoints in the MHE).
+    pub inputs: Freedom,
+    /// The model parameters (free in the MHE, the current estimate in the MPC).
+    pub parameters: Freedom,
+    /// Additive process noise w_k on every state at each interval end (MHE).
+    pub process_noise: bool,
+}
+
+/// Errors in setting up a transcription.
+#[derive(Debug, Error, PartialEq)]
+pub enum TranscriptionError {
+    /// The spec is inconsistent.
+    #[error("invalid transcription spec: {0}")]
+    Spec(String),
+    /// A map's dimensions do not match the model's layout.
+    #[error("model map `{map}`: {what} is {got}, the layout needs {want}")]
+    MapShape {
+        /// Which map.
+        map: &'static str,
+        /// Which dimension.
+        what: &'static str,
+        /// Its value.
+        got: usize,
+        /// The value the layout requires.
+        want: usize,
+    },
+    /// Collocation coefficients could not be computed.
+    #[error("collocation: {0}")]
+    Collocation(String),
+}
+
+/// Handle of an element added with `OcpBuilder::add_outputs`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ElementId(pub(super) usize);
+
+/// Handle of a quadratic objective term, whose offset can be changed after building.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct QuadId(pub(super) usize);
+
+/// Builds a `CollocationNlp` for one model and one problem shape.
+pub struct OcpBuilder {
+    pub(super) spec: OcpSpec,
+    pub(super) dims: ModelDims,
+    pub(super) radau: Radau,
+    pub(super) maps: Vec<SharedMap>,
+    pub(super) n_vars: usize,
+    pub(super) n_fixed: usize,
+    pub(super) x_lower: Vec<f64>,
+    pub(super) x_upper: Vec<f64>,
+    pub(super) g_lower: Vec<f64>,
+    pub(super) g_upper: Vec<f64>,
+    pub(super) xc_node: Vec<Src>,
+    pub(super) xc_col: Vec<usize>,
+    pub(super) xd_node: Vec<Src>,
+    pub(super) u: Vec<Src>,
+    pub(super) p: Vec<Src>,
+    pub(super) w: Vec<usize>,
+    pub(super) lin: Vec<(usize, Src, f64)>,
+    pub(super) elements: Vec<Element>,
+    pub(super) quads: Vec<Quad>,
+    pub(super) obj_lin: Vec<(Src, f64)>,
+    pub(super) var_tag: Vec<Option<Tag>>,
+    pub(super) row_tag: Vec<Option<Tag>>,
+}
+
+/// Time tag of a variable or row: (sample index, block name, index within the block).
+/// Shifting a warm start by one sample moves every tagged quantity from k+1 to k.
+pub(super) type Tag = (usize, &'static str, usize);
+
+const RHS: usize = 0;
+const DISCRETE: usize = 1;
+const OUTPUTS: usize = 2;
+
+impl OcpBuilder {
+    /// Lays out the variables and adds the collocation, continuity and discrete-map rows.
+    pub fn new(model: &dyn CollocationModel, spec: OcpSpec) -> Result<Self, TranscriptionError> {
+        if spec.intervals == 0 {
+            return Err(TranscriptionError::Spec(
+                "intervals must be at least 1".into(),
+            ));
+        }
+        if !(spec.dt_s.is_finite() && spec.dt_s > 0.0) {
+            return Err(TranscriptionError::Spec(format!(
+                "dt_s must be positive, got {}",
+                spec.dt_s
+            )));
+        }
+        let radau =
+            Radau::new(spec.degree).map_err(|e| TranscriptionError::Collocation(e.to_string()))?;
+        let dims = model.dims();
+        let ModelDims {
+            n_xc,
+            n_xd,
+            n_u,
+            n_p,
+            n_d,
+        } = dims;
+        let rhs = model.rhs();
+        check_shape("rhs", &*rhs, n_xc + 2 * n_xd + n_u + n_p, n_xc, n_d + 1)?;
+        let outputs = model.outputs();
+        check_shape("outputs", &*outputs, n_xc + n_xd, outputs.n_out(), n_d)?;
+        let discrete = match (model.discrete(), n_xd) {
+            (Some(m), _) => {
+                check_shape("discrete", &*m, n_xc + n_xd + n_u + n_p, n_xd, n_d)?;
+                m
+            }
+            (None, 0) => rhs.clone(),
+            (None, _) => {
+                return Err(TranscriptionError::Spec(
+                    "the model has discrete states but no discrete map".into(),
+                ))
+            }
+        };
+
+        let mut b = Self {
+            spec,
+            dims,
+            radau,
+            maps: vec![rhs, discrete, outputs],
+            n_vars: 0,
+            n_fixed: 0,
+            x_lower: Vec::new(),
+            x_upper: Vec::new(),
+            g_lower: Vec::new(),
+            g_upper: Vec::new(),
+            xc_node: Vec::new(),
+            xc_col: Vec::new(),
+            xd_node: Vec::new(),
+            u: Vec::new(),
+            p: Vec::new(),
+            w: Vec::new(),
+            lin: Vec::new(),
+            elements: Vec::new(),
+            quads: Vec::new(),
+            obj_lin: Vec::new(),
+            var_tag: Vec::new(),
+            row_tag: Vec::new(),
+        };
+        let k_n = spec.intervals;
+        let d = spec.degree;
+        let free0 = spec.initial_state == Freedom::Free;
+        for k in 0..=k_n {
+            let free = k > 0 || free0;
+            for i in 0..n_xc {
+                let s = b.new_src(free, Some((k, "xc", i)));
+                b.xc_node.push(s);
+            }
+            for i in 0..n_xd {
+                let s = b.new_src(free, Some((k, "xd", i)));
+                b.xd_node.push(s);
+            }
+        }
+        for k in 0..k_n {
+            for i in 0..d * n_xc {
+                let v = b.new_var(Some((k, "col", i)));
+                b.xc_col.push(v);
+            }
+        }
+        for k in 0..k_n {
+            for i in 0..n_u {
+                let s = b.new_src(spec.inputs == Freedom::Free, Some((k, "u", i)));
+                b.u.push(s);
+            }
+        }
+        for _ in 0..n_p {
+            let s = b.new_src(spec.parameters == Freedom::Free, None);
+            b.p.push(s);
+        }
+        if spec.process_noise {
+            for k in 0..k_n {
+                for i in 0..n_xc + n_xd {
+                    let v = b.new_var(Some((k, "w", i)));
+                    b.w.push(v);
+                }
+            }
+        }
+        b.add_dynamics();
+        Ok(b)
+    }
+
+    fn new_var(&mut self, tag: Option<Tag>) -> usize {
+        self.n_vars += 1;
+        self.x_lower.push(f64::NEG_INFINITY);
+        self.x_upper.push(f64::INFINITY);
+        self.var_tag.push(tag);
+        self.n_vars - 1
+    }
+
+    fn new_src(&mut self, free: bool, tag: Option<Tag>) -> Src {
+        if free {
+            Src::Var(self.new_var(tag))
+        } else {
+            self.n_fixed += 1;
+            Src::Fixed(self.n_fixed - 1)
+        }
+    }
+
+    fn new_row(&mut self, lower: f64, upper: f64, tag: Option<Tag>) -> usize {
+        self.g_lower.push(lower);
+        self.g_upper.push(upper);
+        self.row_tag.push(tag);
+        self.g_lower.len() - 1
+    }
+
+    fn add_dynamics(&mut self) {
+        let ModelDims {
+            n_xc,
+            n_xd,
+            n_u,
+            n_p,
+            ..
+        } = self.dims;
+        let d = self.spec.degree;
+        let h = self.spec.dt_s;
+        for k in 0..self.spec.intervals {
+            let xd_k = self.xd_node(k).to_vec();
+            let xd_k1 = self.xd_node(k + 1).to_vec();
+            let u_k = self.input(k).to_vec();
+            // Collocation: Σ_r D_jr x_{k,r} − h f(x_{k,j}, …, τ_j) = 0, j = 1..d.
+            for j in 1..=d {
+                let rows: Vec<usize> = (0..n_xc)
+                    .map(|o| self.new_row(0.0, 0.0, Some((k, "col", (j - 1) * n_xc + o))))
+                    .collect();
+                for (o, &row) in rows.iter().enumerate() {
+                    for r in 0..=d {
+                        let coef = self.radau.d[j - 1][r];
+                        if coef != 0.0 {
+                            let src = self.xc_point(k, r)[o];
+                            self.lin.push((row, src, coef));
+                        }
+                    }
+                }
+                let mut z: Vec<Src> = self.xc_point(k, j).to_vec();
+                z.extend(&xd_k);
+                z.extend(&xd_k1);
+                z.extend(&u_k);
+                z.extend(self.p.iter().copied());
+                debug_assert_eq!(z.len(), n_xc + 2 * n_xd + n_u + n_p);
+                let targets = rows
+                    .iter()
+                    .enumerate()
+                    .map(|(o, &row)| (o, Target::Row(row), -h))
+                    .collect();
+                self.elements
+                    .push(Element::new(RHS, z, k, Some(self.radau.tau[j]), targets));
+            }
+            // Continuity: x_c,{k+1,0} − x_c,{k,d} − w = 0.
+            for o in 0..n_xc {
+                let row = self.new_row(0.0, 0.0, Some((k, "cont", o)));
+                self.lin.push((row, self.xc_node(k + 1)[o], 1.0));
+                self.lin
+                    .push((row, Src::Var(self.xc_point_var(k, d, o)), -1.0));
+                if self.spec.process_noise {
+                    self.lin.push((row, Src::Var(self.noise(k)[o]), -1.0));
+                }
+            }
+            // Discrete maps: x_d,k+1 − F(x_c,k, x_d,k, u_k, p) − w = 0.
+            if n_xd > 0 {
+                let rows: Vec<usize> = (0..n_xd)
+                    .map(|o| self.new_row(0.0, 0.0, Some((k, "disc", o))))
+                    .collect();
+                for (o, &row) in rows.iter().enumerate() {
+                    self.lin.push((row, xd_k1[o], 1.0));
+                    if self.spec.process_noise {
+                        self.lin
+                            .push((row, Src::Var(self.noise(k)[n_xc + o]), -1.0));
+                    }
+                }
+                let mut z: Vec<Src> = self.xc_node(k).to_vec();
+                z.extend(&xd_k);
+                z.extend(&u_k);
+                z.extend(self.p.iter().copied());
+                let targets = rows
+                    .iter()
+                    .enumerate()
+                    .map(|(o, &row)| (o, Target::Row(row), -1.0))
+                    .collect();
+                self.elements
+                    .push(Element::new(DISCRETE, z, k, None, targets));
+            }
+        }
+    }
+
+    /// The model's dimensions.
+    pub fn dims(&self) -> ModelDims {
+        self.dims
+    }
+
+    /// The spec this problem was built with.
+    pub fn spec(&self) -> OcpSpec {
+        self.spec
+    }
+
+    /// Continuous states at sample node k (0..=K).
+    pub fn xc_node(&self, k: usize) -> &[Src] {
+        let n = self.dims.n_xc;
+        &self.xc_node[k * n..(k + 1) * n]
+    }
+
+    /// Discrete states at sample node k (0..=K).
+    pub fn xd_node(&self, k: usize) -> &[Src] {
+        let n = self.dims.n_xd;
+        &self.xd_node[k * n..(k + 1) * n]
+    }
+
+    /// Inputs on interval k (0..K).
+    pub fn input(&self, k: usize) -> &[Src] {
+        let n = self.dims.n_u;
+        &self.u[k * n..(k + 1) * n]
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &[Src] {
+        &self.p
+    }
+
+    /// Process-noise variables of interval k (continuous then discrete states).
+    pub fn noise(&self, k: usize) -> &[usize] {
+        let n = self.dims.n_xc + self.dims.n_xd;
+        &self.w[k * n..(k + 1) * n]
+    }
+
+    fn xc_point_var(&self, k: usize, j: usize, o: usize) -> usize {
+        let n = self.dims.n_xc;
+        self.xc_col[((k * self.spec.degree) + j - 1) * n + o]
+    }
+
+    /// Continuous states at point r (0..=d) of interval k; r = 0 is the sample node.
+    pub fn xc_point(&self, k: usize, r: usize) -> Vec<Src> {
+        if r == 0 {
+            self.xc_node(k).to_vec()
+        } else {
+            (0..self.dims.n_xc)
+                .map(|o| Src::Var(self.xc_point_var(k, r, o)))
+                .collect()
+        }
+    }
+
+    /// Adds `count` extra variables (slacks, say) with bounds; returns their indices.
+    /// `tag` = (sample, block) makes them shift with the warm start.
+    pub fn add_variables(
+        &mut self,
+        count: usize,
+        lower: f64,
+        upper: f64,
+        tag: Option<(usize, &'static str)>,
+    ) -> Range<usize> {
+        let start = self.n_vars;
+        for i in 0..count {
+            let v = self.new_var(tag.map(|(k, b)| (k, b, i)));
+            self.x_lower[v] = lower;
+            self.x_upper[v] = upper;
+        }
+        start..self.n_vars
+    }
+
+    /// Adds a constraint row lower ≤ Σ coef·src (+ element outputs routed to it) ≤ upper.
+    /// `tag` = (sample, block, index) makes its multiplier shift with the warm start.
+    pub fn add_row(
+        &mut self,
+        terms: &[(Src, f64)],
+        lower: f64,
+        upper: f64,
+        tag: Option<Tag>,
+    ) -> usize {
+        let row = self.new_row(lower, upper, tag);
+        for &(src, coef) in terms {
+            self.lin.push((row, src, coef));
+        }
+        row
+    }
+
+    /// Evaluates the model's output map at node k; route its outputs with `route_*`.
+    pub fn add_outputs(&mut self, k: usize) -> ElementId {
+        let mut z = self.xc_node(k).to_vec();
+        z.extend(self.xd_node(k).iter().copied());
+        self.elements
+            .push(Element::new(OUTPUTS, z, k, None, Vec::new()));
+        ElementId(self.elements.len() - 1)
+    }
+
+    /// Adds coef·y_o of an output element to a constraint row.
+    pub fn route_to_row(&mut self, e: ElementId, output: usize, row: usize, coef: f64) {
+        self.elements[e.0]
+            .targets
+            .push((output, Target::Row(row), coef));
+    }
+
+    /// Adds coef·y_o of an output element to the objective.
+    pub fn route_to_objective(&mut self, e: ElementId, output: usize, coef: f64) {
+        self.elements[e.0]
+            .targets
+            .push((output, Target::Objective, coef));
+    }
+
+    /// Adds coef·src to the objective.
+    pub fn add_objective_linear(&mut self, src: Src, coef: f64) {
+        self.obj_lin.push((src, coef));
+    }
+
+    /// Adds weight·(Σ coef·src + offset)² to the objective.
+    pub fn add_objective_quadratic(
+        &mut self,
+        terms: &[(Src, f64)],
+        offset: f64,
+        weight: f64,
+    ) -> QuadId {
+        self.quads.push(Quad {
+            terms: terms.to_vec(),
+            offset,
+            weight,
+        });
+        QuadId(self.quads.len() - 1)
+    }
+
+    /// Sets the bounds of one variable source (fixed sources are ignored).
+    pub fn set_bounds(&mut self, src: Src, lower: f64, upper: f64) {
+        if let Src::Var(v) = src {
+            self.x_lower[v] = lower;
+            self.x_upper[v] = upper;
+        }
+    }
+
+    /// Sets bounds on the continuous states at every collocation point (and node).
+    pub fn set_xc_bounds_everywhere(&mut self, i: usize, lower: f64, upper: f64) {
+        for k in 0..=self.spec.intervals {
+            let s = self.xc_node(k)[i];
+            self.set_bounds(s, lower, upper);
+        }
+        for k in 0..self.spec.intervals {
+            for j in 1..=self.spec.degree {
+                let v = self.xc_point_var(k, j, i);
+                self.set_bounds(Src::Var(v), lower, upper);
+            }
+        }
+    }
+
+    /// Builds the NLP: computes the sparsity patterns once.
+    pub fn build(self) -> CollocationNlp {
+        CollocationNlp::from_builder(self)
+    }
+}
+
+fn check_shape(
+    map: &'static str,
+    m: &(dyn crate::model::SmoothMap + Send + Sync),
+    n_in: usize,
+    n_out: usize,
+    n_data: usize,
+) -> Result<(), TranscriptionError> {
+    let err = |what, got, want| TranscriptionError::MapShape {
+        map,
+        what,
+        got,
+        want,
+    };
+    if m.n_in() != n_in {
+        return Err(err("n_in", m.n_in(), n_in));
+    }
+    if m.n_out() != n_out {
+        return Err(err("n_out", m.n_out(), n_out));
+    }
+    if m.n_data() != n_data {
+        return Err(err("n_data", m.n_data(), n_data));
+    }
+    Ok(())
+}

@@ -1,0 +1,108 @@
+//! Forward simulation of any `CollocationModel` with the inputs given, for initial guesses
+//! (MPC cold starts, MHE initial windows) and for open-loop predictions.
+
+use super::model::CollocationModel;
+
+/// A simulated trajectory on sample nodes and collocation points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    /// Continuous states at nodes 0..=K.
+    pub xc: Vec<Vec<f64>>,
+    /// Discrete states at nodes 0..=K.
+    pub xd: Vec<Vec<f64>>,
+    /// Continuous states at the collocation points τ_1..τ_d of each interval
+    /// (`points[k][j-1]`), when simulated with `simulate` and collocation times.
+    pub points: Vec<Vec<Vec<f64>>>,
+}
+
+/// Simulates K = `inputs.len()` intervals of length `dt_s` from (xc0, xd0).
+///
+/// The discrete map gives x_d,k+1 first (it depends on node-k quantities only), then the
+/// continuous states are integrated with classic RK4, `substeps` steps between consecutive
+/// times of `taus` (the collocation points, ending at 1), with the right-hand side's
+/// first-order hold over [x_d,k, x_d,k+1]. `dist[k]` is the disturbance vector of node k
+/// (K+1 of them).
+#[allow(clippy::too_many_arguments)]
+pub fn simulate(
+    model: &dyn CollocationModel,
+    xc0: &[f64],
+    xd0: &[f64],
+    inputs: &[Vec<f64>],
+    params: &[f64],
+    dist: &[Vec<f64>],
+    dt_s: f64,
+    taus: &[f64],
+    substeps: usize,
+) -> Trajectory {
+    let dims = model.dims();
+    let (n_xc, n_xd, n_u, n_p) = (dims.n_xc, dims.n_xd, dims.n_u, dims.n_p);
+    let rhs = model.rhs();
+    let discrete = model.discrete();
+    let mut xc = vec![xc0.to_vec()];
+    let mut xd = vec![xd0.to_vec()];
+    let mut points = Vec::with_capacity(inputs.len());
+    let mut z = vec![0.0; n_xc + 2 * n_xd + n_u + n_p];
+    let mut c = vec![0.0; dims.n_d + 1];
+    let mut zd = vec![0.0; n_xc + n_xd + n_u + n_p];
+    let (mut k1, mut k2, mut k3, mut k4) = (
+        vec![0.0; n_xc],
+        vec![0.0; n_xc],
+        vec![0.0; n_xc],
+        vec![0.0; n_xc],
+    );
+    let mut tmp = vec![0.0; n_xc];
+    for (k, u) in inputs.iter().enumerate() {
+        let xk = xc[k].clone();
+        let xdk = xd[k].clone();
+        let mut xdk1 = vec![0.0; n_xd];
+        if let Some(f) = &discrete {
+            zd[..n_xc].copy_from_slice(&xk);
+            zd[n_xc..n_xc + n_xd].copy_from_slice(&xdk);
+            zd[n_xc + n_xd..n_xc + n_xd + n_u].copy_from_slice(u);
+            zd[n_xc + n_xd + n_u..].copy_from_slice(params);
+            f.eval(&zd, &dist[k], &mut xdk1);
+        }
+        z[n_xc..n_xc + n_xd].copy_from_slice(&xdk);
+        z[n_xc + n_xd..n_xc + 2 * n_xd].copy_from_slice(&xdk1);
+        z[n_xc + 2 * n_xd..n_xc + 2 * n_xd + n_u].copy_from_slice(u);
+        z[n_xc + 2 * n_xd + n_u..].copy_from_slice(params);
+        c[..dims.n_d].copy_from_slice(&dist[k]);
+        let mut eval = |x: &[f64], tau: f64, out: &mut [f64]| {
+            z[..n_xc].copy_from_slice(x);
+            c[dims.n_d] = tau;
+            rhs.eval(&z, &c, out);
+        };
+        let mut x = xk;
+        let mut tau0 = 0.0;
+        let mut pts = Vec::with_capacity(taus.len());
+        for &tau1 in taus {
+            let h_tau = (tau1 - tau0) / substeps as f64;
+            let h = h_tau * dt_s;
+            for s in 0..substeps {
+                let t = tau0 + s as f64 * h_tau;
+                eval(&x, t, &mut k1);
+                for i in 0..n_xc {
+                    tmp[i] = x[i] + 0.5 * h * k1[i];
+                }
+                eval(&tmp, t + 0.5 * h_tau, &mut k2);
+                for i in 0..n_xc {
+                    tmp[i] = x[i] + 0.5 * h * k2[i];
+                }
+                eval(&tmp, t + 0.5 * h_tau, &mut k3);
+                for i in 0..n_xc {
+                    tmp[i] = x[i] + h * k3[i];
+                }
+                eval(&tmp, t + h_tau, &mut k4);
+                for i in 0..n_xc {
+                    x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                }
+            }
+            pts.push(x.clone());
+            tau0 = tau1;
+        }
+        points.push(pts);
+        xc.push(x);
+        xd.push(xdk1);
+    }
+    Trajectory { xc, xd, points }
+}
