@@ -166,7 +166,8 @@ fn observed_order_is_2d_minus_1() {
             1 => 64,
             2 => 16,
             3 => 8,
-            _ => 2,
+            4 => 2,
+            _ => 1,
         };
         let err = |n: usize| {
             let h = 1.0 / n as f64;

@@ -2,5 +2,7 @@
 
 pub mod check;
 mod map;
+pub mod mlp;
 
 pub use map::SmoothMap;
+pub use mlp::Mlp;
