@@ -1,0 +1,345 @@
+//! The discrete supply-air maps of DESIGN.md §5, xd_{k+1} = [T_sc,k+1, T_sh,k+1 (n)], in
+//! the three forms (`paper`, `zone-aware`, `bounded`), explicit in sample-k quantities.
+//!
+//! Every output is an affine part plus terms β·g(net(v)) with g the identity or the
+//! logistic σ, and every network input is affine in z (T_mix,k = r_oa T_amb + Σ a_i T_z,i).
+//! So with v = L z + const the local derivatives are the network's, lifted by L:
+//! ∂y/∂z = β g' Lᵀ∇net and Σ λ ∇²y = Lᵀ (μ ∇²net + ν ∇net ∇netᵀ) L, with
+//! μ = Σ λ_o β g'(net), ν = Σ λ_o β g''(net) over the outputs that use the network.
+
+use super::pattern::PatternBuilder;
+use super::{LearnedModel, MapForm};
+use crate::model::mlp::{packed_index, Mlp, MAX_INPUTS, MAX_PACKED, MAX_STACKED};
+use crate::model::SmoothMap;
+
+/// Outer function of a network term.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Outer {
+    Identity,
+    Logistic,
+}
+
+impl Outer {
+    /// (g, g', g'') at x.
+    fn eval(self, x: f64) -> (f64, f64, f64) {
+        match self {
+            Outer::Identity => (x, 1.0, 0.0),
+            Outer::Logistic => {
+                let s = if x >= 0.0 {
+                    1.0 / (1.0 + (-x).exp())
+                } else {
+                    let e = x.exp();
+                    e / (1.0 + e)
+                };
+                let d1 = s * (1.0 - s);
+                (s, d1, d1 * (1.0 - 2.0 * s))
+            }
+        }
+    }
+}
+
+/// An affine network input: Σ coef·z[var] + coef_d·c[data].
+#[derive(Debug, Clone, PartialEq)]
+struct Lift {
+    terms: Vec<(usize, f64)>,
+    data: Option<(usize, f64)>,
+}
+
+impl Lift {
+    fn var(var: usize) -> Lift {
+        Lift {
+            terms: vec![(var, 1.0)],
+            data: None,
+        }
+    }
+}
+
+/// One output's use of a network: y[out] += beta · g(net).
+#[derive(Debug, Clone, PartialEq)]
+struct NetTerm {
+    out: usize,
+    beta: f64,
+    outer: Outer,
+    /// (stacked index, Jacobian slot, coefficient of the lift).
+    jac: Vec<(usize, usize, f64)>,
+}
+
+/// A network to place: shape, inputs, first weight, and its (output, β, g) uses.
+struct NetSpec {
+    mlp: Mlp,
+    inputs: Vec<Lift>,
+    w_var: usize,
+    outs: Vec<(usize, f64, Outer)>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct NetUse {
+    mlp: Mlp,
+    inputs: Vec<Lift>,
+    /// Local index of the first weight (weights are contiguous in z).
+    w_var: usize,
+    terms: Vec<NetTerm>,
+    rank_one: bool,
+    /// (packed stacked index, Hessian slot, coefficient).
+    hess: Vec<(usize, usize, f64)>,
+}
+
+impl NetUse {
+    /// The network's inputs at (z, c) into `v`.
+    fn inputs(&self, z: &[f64], c: &[f64], v: &mut [f64; MAX_INPUTS]) {
+        for (vm, lift) in v.iter_mut().zip(&self.inputs) {
+            *vm = lift.terms.iter().map(|&(i, a)| a * z[i]).sum::<f64>()
+                + lift.data.map_or(0.0, |(j, a)| a * c[j]);
+        }
+    }
+
+    fn weights<'a>(&self, z: &'a [f64]) -> &'a [f64] {
+        &z[self.w_var..self.w_var + self.mlp.n_params()]
+    }
+
+    /// Local (variable, coefficient) list of stacked variable s.
+    fn lift_of(&self, s: usize) -> Vec<(usize, f64)> {
+        let k = self.mlp.n_inputs();
+        if s < k {
+            self.inputs[s].terms.clone()
+        } else {
+            vec![(self.w_var + s - k, 1.0)]
+        }
+    }
+}
+
+/// xd_{k+1} of z = [xc_k (n), xd_k (n+1), u_k (n+1), p (n_p)], c = d = [T_amb, η, Q_occ (n)].
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearnedDiscrete {
+    n: usize,
+    n_in: usize,
+    /// Constant part of each output.
+    offset: Vec<f64>,
+    /// (output, variable, coefficient, Jacobian slot) of the affine parts.
+    linear: Vec<(usize, usize, f64, usize)>,
+    nets: Vec<NetUse>,
+    jac_pattern: Vec<(usize, usize)>,
+    hess_pattern: Vec<(usize, usize)>,
+}
+
+impl LearnedDiscrete {
+    pub(super) fn new(model: &LearnedModel) -> LearnedDiscrete {
+        let n = model.n_zones();
+        let l = model.layout();
+        let spec = model.spec();
+        let (t_z, t_sc, t_sh) = (|i: usize| i, n, |i: usize| n + 1 + i);
+        let (t_cs, t_zs) = (2 * n + 1, |i: usize| 2 * n + 2 + i);
+        let p0 = 3 * n + 2;
+        let mix = Lift {
+            terms: model
+                .mix_weights()
+                .into_iter()
+                .enumerate()
+                .map(|(i, a)| (t_z(i), a))
+                .collect(),
+            data: Some((0, spec.r_oa)),
+        };
+        let bounded = spec.form == MapForm::Bounded;
+        let offset = vec![if bounded { 0.0 } else { 20.0 }; n + 1];
+        let mut linear_spec: Vec<(usize, usize, f64)> = Vec::new();
+        let mut net_specs: Vec<NetSpec> = Vec::new();
+
+        let cooling_outs: Vec<(usize, f64, Outer)> = if bounded {
+            // T_sc,k+1 enters every reheat output too.
+            (0..=n).map(|o| (o, 10.0, Outer::Identity)).collect()
+        } else {
+            vec![(0, 10.0, Outer::Identity)]
+        };
+        net_specs.push(NetSpec {
+            mlp: *model.cooling_net(),
+            inputs: vec![mix, Lift::var(t_sc), Lift::var(t_cs)],
+            w_var: p0 + l.cooling_net,
+            outs: cooling_outs,
+        });
+        if bounded {
+            for o in 0..=n {
+                linear_spec.push((o, t_sc, 1.0));
+            }
+        }
+        for i in 0..n {
+            let mut inputs = vec![Lift::var(t_sh(i)), Lift::var(t_sc), Lift::var(t_zs(i))];
+            if spec.form != MapForm::Paper {
+                inputs.push(Lift::var(t_z(i)));
+            }
+            let term = if bounded {
+                (1 + i, spec.delta_t_h_k, Outer::Logistic)
+            } else {
+                (1 + i, 10.0, Outer::Identity)
+            };
+            net_specs.push(NetSpec {
+                mlp: *model.reheat_net(),
+                inputs,
+                w_var: p0 + l.reheat_net(i),
+                outs: vec![term],
+            });
+        }
+
+        let mut jac = PatternBuilder::default();
+        let mut hess = PatternBuilder::default();
+        let linear = linear_spec
+            .into_iter()
+            .map(|(o, v, a)| (o, v, a, jac.entry(o, v)))
+            .collect();
+        let mut nets = Vec::with_capacity(net_specs.len());
+        for NetSpec {
+            mlp,
+            inputs,
+            w_var,
+            outs,
+        } in net_specs
+        {
+            let mut net = NetUse {
+                mlp,
+                inputs,
+                w_var,
+                terms: Vec::new(),
+                rank_one: outs.iter().any(|t| t.2 == Outer::Logistic),
+                hess: Vec::new(),
+            };
+            for (out, beta, outer) in outs {
+                let mut entries = Vec::new();
+                for s in 0..mlp.n_stacked() {
+                    for (var, a) in net.lift_of(s) {
+                        entries.push((s, jac.entry(out, var), a));
+                    }
+                }
+                net.terms.push(NetTerm {
+                    out,
+                    beta,
+                    outer,
+                    jac: entries,
+                });
+            }
+            let stacked_pattern: Vec<(usize, usize)> = if net.rank_one {
+                let ns = mlp.n_stacked();
+                (0..ns).flat_map(|a| (0..=a).map(move |b| (a, b))).collect()
+            } else {
+                mlp.hessian_pattern()
+            };
+            for (a, b) in stacked_pattern {
+                let (la, lb) = (net.lift_of(a), net.lift_of(b));
+                let pk = packed_index(a, b);
+                if a == b {
+                    // Diagonal stacked entry: each unordered local pair once.
+                    for (x, &(p, cp)) in la.iter().enumerate() {
+                        for &(q, cq) in &la[..=x] {
+                            net.hess.push((pk, hess.lower(p, q), cp * cq));
+                        }
+                    }
+                } else {
+                    // Off-diagonal: (a,b) and (b,a) both land here; twice on a shared diagonal.
+                    for &(p, cp) in &la {
+                        for &(q, cq) in &lb {
+                            let twice = if p == q { 2.0 } else { 1.0 };
+                            net.hess.push((pk, hess.lower(p, q), twice * cp * cq));
+                        }
+                    }
+                }
+            }
+            nets.push(net);
+        }
+        LearnedDiscrete {
+            n,
+            n_in: p0 + l.n_params,
+            offset,
+            linear,
+            nets,
+            jac_pattern: jac.finish(),
+            hess_pattern: hess.finish(),
+        }
+    }
+}
+
+impl SmoothMap for LearnedDiscrete {
+    fn n_in(&self) -> usize {
+        self.n_in
+    }
+
+    fn n_out(&self) -> usize {
+        self.n + 1
+    }
+
+    fn n_data(&self) -> usize {
+        self.n + 2
+    }
+
+    fn jacobian_pattern(&self) -> Vec<(usize, usize)> {
+        self.jac_pattern.clone()
+    }
+
+    fn hessian_pattern(&self) -> Vec<(usize, usize)> {
+        self.hess_pattern.clone()
+    }
+
+    fn eval(&self, z: &[f64], c: &[f64], y: &mut [f64]) {
+        y[..self.n + 1].copy_from_slice(&self.offset);
+        for &(o, v, a, _) in &self.linear {
+            y[o] += a * z[v];
+        }
+        let mut v = [0.0; MAX_INPUTS];
+        for net in &self.nets {
+            net.inputs(z, c, &mut v);
+            let k = net.mlp.n_inputs();
+            let x = net.mlp.value(&v[..k], net.weights(z));
+            for t in &net.terms {
+                y[t.out] += t.beta * t.outer.eval(x).0;
+            }
+        }
+    }
+
+    fn jacobian(&self, z: &[f64], c: &[f64], values: &mut [f64]) {
+        values.fill(0.0);
+        for &(_, _, a, slot) in &self.linear {
+            values[slot] += a;
+        }
+        let mut v = [0.0; MAX_INPUTS];
+        let mut grad = [0.0; MAX_STACKED];
+        for net in &self.nets {
+            net.inputs(z, c, &mut v);
+            let k = net.mlp.n_inputs();
+            let x = net.mlp.stacked_gradient(&v[..k], net.weights(z), &mut grad);
+            for t in &net.terms {
+                let f = t.beta * t.outer.eval(x).1;
+                for &(s, slot, a) in &t.jac {
+                    values[slot] += f * a * grad[s];
+                }
+            }
+        }
+    }
+
+    fn hessian(&self, z: &[f64], c: &[f64], lambda: &[f64], values: &mut [f64]) {
+        values.fill(0.0);
+        let mut v = [0.0; MAX_INPUTS];
+        let mut grad = [0.0; MAX_STACKED];
+        let mut packed = [0.0; MAX_PACKED];
+        for net in &self.nets {
+            net.inputs(z, c, &mut v);
+            let k = net.mlp.n_inputs();
+            let w = net.weights(z);
+            let x = net.mlp.stacked_gradient(&v[..k], w, &mut grad);
+            let (mut mu, mut nu) = (0.0, 0.0);
+            for t in &net.terms {
+                let (_, d1, d2) = t.outer.eval(x);
+                mu += lambda[t.out] * t.beta * d1;
+                nu += lambda[t.out] * t.beta * d2;
+            }
+            net.mlp.hessian_packed(&v[..k], w, mu, &mut packed);
+            if net.rank_one {
+                let ns = net.mlp.n_stacked();
+                for a in 0..ns {
+                    for b in 0..=a {
+                        packed[packed_index(a, b)] += nu * grad[a] * grad[b];
+                    }
+                }
+            }
+            for &(pk, slot, coef) in &net.hess {
+                values[slot] += coef * packed[pk];
+            }
+        }
+    }
+}

@@ -1,0 +1,318 @@
+//! The learned control model of DESIGN.md §5 for any building graph: a first-order RC zone
+//! model (continuous, collocated) plus neural supply-air maps (discrete, on sample nodes).
+//!
+//! Fixed layouts, which the transcription relies on (n zones, n_p parameters):
+//! - continuous states xc = T_z (n); discrete states xd = [T_sc, T_sh (n)] (n + 1);
+//! - inputs u = [T_cs, T_zs (n)] (n + 1); disturbances d = [T_amb °C, GHI η W/m², Q_occ (n) W];
+//! - parameters p = [C (n) MJ/K, U_edges kW/K (in `edges` order), U_amb (n) kW/K, A (n) m²,
+//!   cooling net, the n reheat nets in zone order] (see [`ParamLayout`]).
+//!
+//! Three [`SmoothMap`](super::SmoothMap)s carry the physics: [`LearnedRhs`] (dT_z/dt),
+//! [`LearnedDiscrete`] (xd_{k+1}) and [`LearnedOutputs`] (T_mix, T_sc, T_sh, P_c, P_h).
+
+mod discrete;
+mod outputs;
+mod params;
+mod pattern;
+mod rhs;
+mod simulate;
+
+pub use discrete::LearnedDiscrete;
+pub use outputs::LearnedOutputs;
+pub use params::{ParamGroup, ParamLayout};
+pub use rhs::LearnedRhs;
+pub use simulate::{LearnedTrajectory, SimulationError};
+
+use super::mlp::{Mlp, MlpError};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Specific heat of air, J/(kg K) (DESIGN.md §1).
+pub const C_PA_J_PER_KG_K: f64 = 1006.0;
+
+/// Which discrete supply-air maps the model uses (DESIGN.md §5 table).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MapForm {
+    /// The paper's maps: T = 20 + 10·net(·); reheat nets do not see the zone temperature.
+    Paper,
+    /// As `Paper`, with the zone temperature as a fourth reheat input.
+    ZoneAware,
+    /// T_sc,k+1 = T_sc,k + 10·net_c, T_sh,k+1 = T_sc,k+1 + ΔT_h·σ(net_i): T_sh ≥ T_sc by
+    /// construction (the default, see DESIGN.md §5 for why).
+    #[default]
+    Bounded,
+}
+
+impl MapForm {
+    /// Inputs of each reheat network: 3 for `Paper`, 4 (with T_z,i) otherwise.
+    pub fn reheat_inputs(self) -> usize {
+        match self {
+            MapForm::Paper => 3,
+            MapForm::ZoneAware | MapForm::Bounded => 4,
+        }
+    }
+}
+
+/// How the reheat supply temperature enters the zone balance within a sample interval.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SupplyHold {
+    /// T_sh,i(τ) = (1 − τ) T_sh,i,k + τ T_sh,i,k+1 (the default).
+    #[default]
+    FirstOrder,
+    /// T_sh,i(τ) = T_sh,i,k.
+    ZeroOrder,
+}
+
+fn default_hidden() -> usize {
+    3
+}
+
+fn default_delta_t_h_k() -> f64 {
+    25.0
+}
+
+/// Everything that defines a learned model's structure (not its parameter values).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LearnedModelSpec {
+    /// Number of zones n.
+    pub n_zones: usize,
+    /// Interior partitions (i, j) with i < j; the order fixes the U_edges parameters.
+    pub edges: Vec<(usize, usize)>,
+    /// Constant supply air flow m_i per zone, kg/s.
+    pub flows_kg_per_s: Vec<f64>,
+    /// Outdoor-air fraction of the mixed air, in [0, 1].
+    pub r_oa: f64,
+    /// Supply-air map form.
+    #[serde(default)]
+    pub form: MapForm,
+    /// Hold of T_sh inside a sample interval.
+    #[serde(default)]
+    pub hold: SupplyHold,
+    /// Hidden tanh neurons per network.
+    #[serde(default = "default_hidden")]
+    pub hidden: usize,
+    /// Rated reheat temperature rise ΔT_h of the `Bounded` form, K.
+    #[serde(default = "default_delta_t_h_k")]
+    pub delta_t_h_k: f64,
+}
+
+impl LearnedModelSpec {
+    /// A spec with the default form (`Bounded`), hold (first order), 3 neurons, ΔT_h = 25 K.
+    pub fn new(
+        n_zones: usize,
+        edges: Vec<(usize, usize)>,
+        flows_kg_per_s: Vec<f64>,
+        r_oa: f64,
+    ) -> LearnedModelSpec {
+        LearnedModelSpec {
+            n_zones,
+            edges,
+            flows_kg_per_s,
+            r_oa,
+            form: MapForm::default(),
+            hold: SupplyHold::default(),
+            hidden: default_hidden(),
+            delta_t_h_k: default_delta_t_h_k(),
+        }
+    }
+}
+
+/// Why a [`LearnedModelSpec`] was rejected.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum LearnedModelError {
+    /// A building needs at least one zone.
+    #[error("learned model: n_zones must be at least 1")]
+    NoZones,
+    /// An edge is not (i, j) with i < j < n_zones.
+    #[error("learned model: edges[{index}] = ({i}, {j}) must satisfy i < j < n_zones = {n_zones}")]
+    BadEdge {
+        /// Position in `edges`.
+        index: usize,
+        /// First zone.
+        i: usize,
+        /// Second zone.
+        j: usize,
+        /// Number of zones.
+        n_zones: usize,
+    },
+    /// The same partition appears twice.
+    #[error("learned model: edges[{index}] = ({i}, {j}) repeats an earlier edge")]
+    DuplicateEdge {
+        /// Position in `edges`.
+        index: usize,
+        /// First zone.
+        i: usize,
+        /// Second zone.
+        j: usize,
+    },
+    /// `flows_kg_per_s` does not have one entry per zone.
+    #[error("learned model: flows_kg_per_s has {got} entries, n_zones is {expected}")]
+    FlowCount {
+        /// n_zones.
+        expected: usize,
+        /// Entries given.
+        got: usize,
+    },
+    /// A zone flow is not finite and positive.
+    #[error("learned model: flows_kg_per_s[{zone}] = {value} must be finite and > 0")]
+    Flow {
+        /// Zone index.
+        zone: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// r_oa outside [0, 1].
+    #[error("learned model: r_oa = {0} must lie in [0, 1]")]
+    OutdoorAirFraction(f64),
+    /// ΔT_h not finite and positive.
+    #[error("learned model: delta_t_h_k = {0} must be finite and > 0")]
+    ReheatRise(f64),
+    /// The network shape is not supported.
+    #[error("learned model: {0}")]
+    Network(#[from] MlpError),
+}
+
+/// A validated learned model structure; builds the three smooth maps and helpers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearnedModel {
+    spec: LearnedModelSpec,
+    layout: ParamLayout,
+    cooling_net: Mlp,
+    reheat_net: Mlp,
+}
+
+impl LearnedModel {
+    /// Validates the spec (graph, flows, r_oa, network shape).
+    pub fn new(spec: LearnedModelSpec) -> Result<LearnedModel, LearnedModelError> {
+        let n = spec.n_zones;
+        if n == 0 {
+            return Err(LearnedModelError::NoZones);
+        }
+        for (index, &(i, j)) in spec.edges.iter().enumerate() {
+            if i >= j || j >= n {
+                return Err(LearnedModelError::BadEdge {
+                    index,
+                    i,
+                    j,
+                    n_zones: n,
+                });
+            }
+            if spec.edges[..index].contains(&(i, j)) {
+                return Err(LearnedModelError::DuplicateEdge { index, i, j });
+            }
+        }
+        if spec.flows_kg_per_s.len() != n {
+            return Err(LearnedModelError::FlowCount {
+                expected: n,
+                got: spec.flows_kg_per_s.len(),
+            });
+        }
+        for (zone, &value) in spec.flows_kg_per_s.iter().enumerate() {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(LearnedModelError::Flow { zone, value });
+            }
+        }
+        if !(0.0..=1.0).contains(&spec.r_oa) {
+            return Err(LearnedModelError::OutdoorAirFraction(spec.r_oa));
+        }
+        if !(spec.delta_t_h_k.is_finite() && spec.delta_t_h_k > 0.0) {
+            return Err(LearnedModelError::ReheatRise(spec.delta_t_h_k));
+        }
+        let cooling_net = Mlp::new(3, spec.hidden)?;
+        let reheat_net = Mlp::new(spec.form.reheat_inputs(), spec.hidden)?;
+        let layout = ParamLayout::new(n, spec.edges.len(), &cooling_net, &reheat_net);
+        Ok(LearnedModel {
+            spec,
+            layout,
+            cooling_net,
+            reheat_net,
+        })
+    }
+
+    /// The validated spec.
+    pub fn spec(&self) -> &LearnedModelSpec {
+        &self.spec
+    }
+
+    /// Where each parameter group lives in p.
+    pub fn layout(&self) -> &ParamLayout {
+        &self.layout
+    }
+
+    /// Number of zones n.
+    pub fn n_zones(&self) -> usize {
+        self.spec.n_zones
+    }
+
+    /// Continuous states (T_z): n.
+    pub fn n_xc(&self) -> usize {
+        self.spec.n_zones
+    }
+
+    /// Discrete states (T_sc, T_sh): n + 1.
+    pub fn n_xd(&self) -> usize {
+        self.spec.n_zones + 1
+    }
+
+    /// Inputs (T_cs, T_zs): n + 1.
+    pub fn n_u(&self) -> usize {
+        self.spec.n_zones + 1
+    }
+
+    /// Disturbance data (T_amb, η, Q_occ): n + 2.
+    pub fn n_d(&self) -> usize {
+        self.spec.n_zones + 2
+    }
+
+    /// Number of parameters n_p (office5: 134 bounded / zone-aware, 119 paper).
+    pub fn n_params(&self) -> usize {
+        self.layout.n_params
+    }
+
+    /// The cooling-coil network shape (3 inputs).
+    pub fn cooling_net(&self) -> &Mlp {
+        &self.cooling_net
+    }
+
+    /// The reheat network shape (3 or 4 inputs, per form).
+    pub fn reheat_net(&self) -> &Mlp {
+        &self.reheat_net
+    }
+
+    /// m_i c_pa per zone, W/K.
+    fn flow_capacity_w_per_k(&self) -> Vec<f64> {
+        self.spec
+            .flows_kg_per_s
+            .iter()
+            .map(|m| m * C_PA_J_PER_KG_K)
+            .collect()
+    }
+
+    /// Coefficients a_i of T_mix = r_oa T_amb + Σ a_i T_z,i (flow-weighted return, §4).
+    fn mix_weights(&self) -> Vec<f64> {
+        let m_tot: f64 = self.spec.flows_kg_per_s.iter().sum();
+        self.spec
+            .flows_kg_per_s
+            .iter()
+            .map(|m| (1.0 - self.spec.r_oa) * m / m_tot)
+            .collect()
+    }
+
+    /// The zone right-hand side dT_z/dt (K/s) as a smooth map of
+    /// z = [xc, xd_k, xd_{k+1}, u, p], c = [d, τ].
+    pub fn rhs(&self) -> LearnedRhs {
+        LearnedRhs::new(self)
+    }
+
+    /// The discrete supply-air map xd_{k+1} of z = [xc_k, xd_k, u_k, p], c = d.
+    pub fn discrete(&self) -> LearnedDiscrete {
+        LearnedDiscrete::new(self)
+    }
+
+    /// The output map [T_mix, T_sc, T_sh (n), P_c W, P_h W] of z = [xc, xd], c = d.
+    pub fn outputs(&self) -> LearnedOutputs {
+        LearnedOutputs::new(self)
+    }
+}

@@ -1,0 +1,630 @@
+//! The learned RC-plus-MLP model maps: parameter layout and counts, the physics of each map
+//! at a point, every derivative against central differences (both holds, all three forms),
+//! patterns, the seeded initialisation and the forward simulation.
+
+use lbmpc::model::check::{check_smooth_map, MapCheck};
+use lbmpc::model::learned::{LearnedModelError, ParamGroup, SimulationError, C_PA_J_PER_KG_K};
+use lbmpc::model::mlp::MlpError;
+use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, Mlp, SmoothMap, SupplyHold};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const FLOWS: [f64; 5] = [1.2, 0.9, 1.5, 0.9, 3.6];
+
+/// office5: north, east, south, west, core; corner pairs, then each perimeter zone–core.
+fn office5(form: MapForm, hold: SupplyHold) -> LearnedModel {
+    let edges = vec![
+        (0, 1),
+        (1, 2),
+        (2, 3),
+        (0, 3),
+        (0, 4),
+        (1, 4),
+        (2, 4),
+        (3, 4),
+    ];
+    let mut spec = LearnedModelSpec::new(5, edges, FLOWS.to_vec(), 0.3);
+    spec.form = form;
+    spec.hold = hold;
+    LearnedModel::new(spec).unwrap()
+}
+
+/// A map with outputs scaled by `factor`, so that the checker's max(1, |FD|) relative
+/// error is relative for the K/s right-hand side (entries ~1e-6..1e-3) too.
+struct Scaled<'a> {
+    map: &'a dyn SmoothMap,
+    factor: f64,
+}
+
+impl SmoothMap for Scaled<'_> {
+    fn n_in(&self) -> usize {
+        self.map.n_in()
+    }
+    fn n_out(&self) -> usize {
+        self.map.n_out()
+    }
+    fn n_data(&self) -> usize {
+        self.map.n_data()
+    }
+    fn jacobian_pattern(&self) -> Vec<(usize, usize)> {
+        self.map.jacobian_pattern()
+    }
+    fn hessian_pattern(&self) -> Vec<(usize, usize)> {
+        self.map.hessian_pattern()
+    }
+    fn eval(&self, z: &[f64], c: &[f64], y: &mut [f64]) {
+        self.map.eval(z, c, y);
+        y.iter_mut().for_each(|v| *v *= self.factor);
+    }
+    fn jacobian(&self, z: &[f64], c: &[f64], values: &mut [f64]) {
+        self.map.jacobian(z, c, values);
+        values.iter_mut().for_each(|v| *v *= self.factor);
+    }
+    fn hessian(&self, z: &[f64], c: &[f64], lambda: &[f64], values: &mut [f64]) {
+        self.map.hessian(z, c, lambda, values);
+        values.iter_mut().for_each(|v| *v *= self.factor);
+    }
+}
+
+fn temps(rng: &mut ChaCha8Rng, k: usize) -> Vec<f64> {
+    (0..k).map(|_| rng.random_range(10.0..35.0)).collect()
+}
+
+/// Disturbances [T_amb, η, Q_occ (n)] at realistic magnitudes.
+fn disturbance(rng: &mut ChaCha8Rng, n: usize) -> Vec<f64> {
+    let mut d = vec![rng.random_range(20.0..35.0), rng.random_range(0.0..900.0)];
+    d.extend((0..n).map(|_| rng.random_range(0.0..25_000.0)));
+    d
+}
+
+fn assert_ok(what: &str, r: &MapCheck) {
+    assert!(r.jacobian.ok(1e-6), "{what} Jacobian: {:?}", r.jacobian);
+    assert!(r.hessian.ok(1e-4), "{what} Hessian: {:?}", r.hessian);
+}
+
+#[test]
+fn parameter_counts_for_office5() {
+    let expect = [
+        (MapForm::Paper, 119),
+        (MapForm::ZoneAware, 134),
+        (MapForm::Bounded, 134),
+    ];
+    for (form, np) in expect {
+        let m = office5(form, SupplyHold::FirstOrder);
+        assert_eq!(m.n_params(), np, "{form:?}");
+        assert_eq!(m.layout().n_rc(), 23);
+        assert_eq!(m.layout().cooling_params, 16);
+        let names = m.param_names();
+        assert_eq!(names.len(), np);
+        let mut sorted = names.clone();
+        sorted.sort();
+        sorted.dedup();
+        assert_eq!(sorted.len(), np, "names are unique");
+        let groups = m.param_groups();
+        let count = |g| groups.iter().filter(|&&x| x == g).count();
+        assert_eq!(count(ParamGroup::Capacitance), 5);
+        assert_eq!(count(ParamGroup::Conductance), 13);
+        assert_eq!(count(ParamGroup::Aperture), 5);
+        assert_eq!(count(ParamGroup::Network), np - 23);
+    }
+    let m = office5(MapForm::Bounded, SupplyHold::FirstOrder);
+    let names = m.param_names();
+    assert_eq!(names[0], "C[0]");
+    assert_eq!(names[5], "U[0-1]");
+    assert_eq!(names[13], "U_amb[0]");
+    assert_eq!(names[18], "A[0]");
+    assert_eq!(names[23], "net_c.W1[0,0]");
+    assert_eq!(names[38], "net_c.b2");
+    assert_eq!(names[39], "net_h[0].W1[0,0]");
+    assert_eq!(names[133], "net_h[4].b2");
+    assert_eq!(m.layout().reheat_net(4), 39 + 4 * 19);
+}
+
+#[test]
+fn bad_specs_are_rejected_with_the_offending_field() {
+    let base = || LearnedModelSpec::new(3, vec![(0, 1), (1, 2)], vec![1.0, 1.0, 1.0], 0.3);
+    let mut s = base();
+    s.edges.push((2, 1));
+    assert!(matches!(
+        LearnedModel::new(s),
+        Err(LearnedModelError::BadEdge {
+            index: 2,
+            i: 2,
+            j: 1,
+            ..
+        })
+    ));
+    let mut s = base();
+    s.edges.push((0, 3));
+    assert!(matches!(
+        LearnedModel::new(s),
+        Err(LearnedModelError::BadEdge { index: 2, .. })
+    ));
+    let mut s = base();
+    s.edges.push((0, 1));
+    assert_eq!(
+        LearnedModel::new(s),
+        Err(LearnedModelError::DuplicateEdge {
+            index: 2,
+            i: 0,
+            j: 1
+        })
+    );
+    let mut s = base();
+    s.flows_kg_per_s.pop();
+    assert_eq!(
+        LearnedModel::new(s),
+        Err(LearnedModelError::FlowCount {
+            expected: 3,
+            got: 2
+        })
+    );
+    let mut s = base();
+    s.flows_kg_per_s[1] = -0.5;
+    assert_eq!(
+        LearnedModel::new(s),
+        Err(LearnedModelError::Flow {
+            zone: 1,
+            value: -0.5
+        })
+    );
+    let mut s = base();
+    s.r_oa = 1.5;
+    assert_eq!(
+        LearnedModel::new(s),
+        Err(LearnedModelError::OutdoorAirFraction(1.5))
+    );
+    let mut s = base();
+    s.hidden = 0;
+    assert_eq!(
+        LearnedModel::new(s),
+        Err(LearnedModelError::Network(MlpError::Hidden(0)))
+    );
+    let mut s = base();
+    s.n_zones = 0;
+    assert_eq!(LearnedModel::new(s), Err(LearnedModelError::NoZones));
+}
+
+#[test]
+fn spec_round_trips_through_json_with_defaults() {
+    let json = r#"{"n_zones": 2, "edges": [[0, 1]], "flows_kg_per_s": [1.0, 2.0], "r_oa": 0.3}"#;
+    let spec: LearnedModelSpec = serde_json::from_str(json).unwrap();
+    assert_eq!(spec.form, MapForm::Bounded);
+    assert_eq!(spec.hold, SupplyHold::FirstOrder);
+    assert_eq!(spec.hidden, 3);
+    assert_eq!(spec.delta_t_h_k, 25.0);
+    let back: LearnedModelSpec =
+        serde_json::from_str(&serde_json::to_string(&spec).unwrap()).unwrap();
+    assert_eq!(back, spec);
+    let zone_aware: MapForm = serde_json::from_str(r#""zone-aware""#).unwrap();
+    assert_eq!(zone_aware, MapForm::ZoneAware);
+}
+
+#[test]
+fn random_init_is_seeded_and_follows_section7() {
+    let m = office5(MapForm::Bounded, SupplyHold::FirstOrder);
+    let p = m.random_params(3);
+    assert_eq!(p, m.random_params(3));
+    assert_ne!(p, m.random_params(4));
+    let (lo, hi) = m.param_bounds();
+    let groups = m.param_groups();
+    let mut nn = Vec::new();
+    for (j, &g) in groups.iter().enumerate() {
+        assert!(
+            lo[j] <= p[j] && p[j] <= hi[j],
+            "p[{j}] = {} outside bounds",
+            p[j]
+        );
+        match g {
+            ParamGroup::Capacitance => assert!((1.0..=100.0).contains(&p[j])),
+            ParamGroup::Conductance => assert!((0.01..=5.0).contains(&p[j])),
+            ParamGroup::Aperture => assert!((0.0..=20.0).contains(&p[j])),
+            ParamGroup::Network => nn.push(p[j]),
+        }
+    }
+    assert_eq!(ParamGroup::Capacitance.bounds(), (0.1, 500.0));
+    assert_eq!(ParamGroup::Conductance.bounds(), (0.0, 50.0));
+    assert_eq!(ParamGroup::Aperture.bounds(), (0.0, 100.0));
+    assert_eq!(ParamGroup::Network.bounds(), (-20.0, 20.0));
+    // 111 N(0, 0.5²) draws: sample mean within ±0.15, sd within [0.38, 0.62] (≈ 3.5σ).
+    let mean = nn.iter().sum::<f64>() / nn.len() as f64;
+    let sd = (nn.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (nn.len() - 1) as f64).sqrt();
+    assert!(
+        mean.abs() < 0.15 && (0.38..0.62).contains(&sd),
+        "{mean} {sd}"
+    );
+    // Log-uniform C: ln C is uniform on [0, ln 100]; over 40 seeds its mean is near ln 10.
+    let lnc: Vec<f64> = (0..40)
+        .flat_map(|s| m.random_params(100 + s)[..5].to_vec())
+        .map(f64::ln)
+        .collect();
+    let mean_lnc = lnc.iter().sum::<f64>() / lnc.len() as f64;
+    assert!((mean_lnc - 10f64.ln()).abs() < 0.3, "{mean_lnc}");
+}
+
+/// The rhs z for office5: [xc, xd_k, xd_k+1, u, p].
+fn rhs_point(m: &LearnedModel, rng: &mut ChaCha8Rng, p: &[f64]) -> Vec<f64> {
+    let n = m.n_zones();
+    let mut z = temps(rng, n + 2 * (n + 1) + (n + 1));
+    z.extend_from_slice(p);
+    z
+}
+
+#[test]
+fn rhs_matches_the_zone_energy_balance() {
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    for hold in [SupplyHold::FirstOrder, SupplyHold::ZeroOrder] {
+        let m = office5(MapForm::Bounded, hold);
+        let rhs = m.rhs();
+        let n = 5;
+        let p = m.random_params(1);
+        let z = rhs_point(&m, &mut rng, &p);
+        let mut c = disturbance(&mut rng, n);
+        let tau = 0.37;
+        c.push(tau);
+        let mut y = vec![0.0; n];
+        rhs.eval(&z, &c, &mut y);
+        let l = m.layout();
+        let pz = 4 * n + 3;
+        for i in 0..n {
+            let t = |j: usize| z[j];
+            let mut q = 0.0;
+            for (e, &(a, b)) in m.spec().edges.iter().enumerate() {
+                let u = 1e3 * z[pz + l.u_edges_kw_per_k + e];
+                if a == i {
+                    q += u * (t(b) - t(i));
+                } else if b == i {
+                    q += u * (t(a) - t(i));
+                }
+            }
+            q += 1e3 * z[pz + l.u_amb_kw_per_k + i] * (c[0] - t(i));
+            q += c[2 + i] + z[pz + l.a_m2 + i] * c[1];
+            let (sh_k, sh_k1) = (z[n + 1 + i], z[2 * n + 2 + i]);
+            let sh = match hold {
+                SupplyHold::FirstOrder => (1.0 - tau) * sh_k + tau * sh_k1,
+                SupplyHold::ZeroOrder => sh_k,
+            };
+            q += FLOWS[i] * C_PA_J_PER_KG_K * (sh - t(i));
+            let expected = q / (1e6 * z[pz + l.c_mj_per_k + i]);
+            assert!(
+                (y[i] - expected).abs() < 1e-12 * expected.abs().max(1e-6),
+                "zone {i}"
+            );
+        }
+    }
+}
+
+#[test]
+fn rhs_pattern_excludes_inputs_cooling_state_and_networks() {
+    for hold in [SupplyHold::FirstOrder, SupplyHold::ZeroOrder] {
+        let m = office5(MapForm::Bounded, hold);
+        let n = 5;
+        let pz = 4 * n + 3;
+        let nn0 = pz + m.layout().cooling_net;
+        for (o, v) in m.rhs().jacobian_pattern() {
+            assert!(o < n);
+            let is_tsc = v == n || v == 2 * n + 1;
+            let is_u = (3 * n + 2..4 * n + 3).contains(&v);
+            assert!(!is_tsc && !is_u && v < nn0, "({o},{v})");
+            if hold == SupplyHold::ZeroOrder {
+                assert!(
+                    !(2 * n + 2..3 * n + 2).contains(&v),
+                    "ZOH uses T_sh,k+1 at ({o},{v})"
+                );
+            }
+        }
+        // Each zone: own T, neighbours (corner zones 3, core 4), T_sh (1 or 2), its U's, A, C.
+        let holds = if hold == SupplyHold::FirstOrder { 2 } else { 1 };
+        let nnz = m.rhs().jacobian_pattern().len();
+        let per_zone: usize = [3, 3, 3, 3, 4]
+            .iter()
+            .map(|deg| 1 + deg + holds + deg + 1 + 1 + 1)
+            .sum();
+        assert_eq!(nnz, per_zone);
+    }
+}
+
+#[test]
+fn rhs_derivatives_match_finite_differences() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for hold in [SupplyHold::FirstOrder, SupplyHold::ZeroOrder] {
+        let m = office5(MapForm::Bounded, hold);
+        let rhs = m.rhs();
+        let scaled = Scaled {
+            map: &rhs,
+            factor: 1e4,
+        };
+        for trial in 0..8 {
+            let p = m.random_params(trial);
+            let z = rhs_point(&m, &mut rng, &p);
+            let mut c = disturbance(&mut rng, 5);
+            c.push(rng.random_range(0.0..1.0));
+            let lambda: Vec<f64> = (0..5).map(|_| rng.random_range(-1.0..1.0)).collect();
+            assert_ok(
+                &format!("rhs {hold:?}"),
+                &check_smooth_map(&scaled, &z, &c, &lambda),
+            );
+        }
+    }
+}
+
+/// The discrete-map z for office5: [xc, xd, u, p].
+fn discrete_point(m: &LearnedModel, rng: &mut ChaCha8Rng, p: &[f64]) -> Vec<f64> {
+    let n = m.n_zones();
+    let mut z = temps(rng, 3 * n + 2);
+    z.extend_from_slice(p);
+    z
+}
+
+#[test]
+fn discrete_maps_match_the_section5_table() {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let n = 5;
+    for form in [MapForm::Paper, MapForm::ZoneAware, MapForm::Bounded] {
+        let m = office5(form, SupplyHold::FirstOrder);
+        let l = *m.layout();
+        let p = m.random_params(2);
+        let z = discrete_point(&m, &mut rng, &p);
+        let d = disturbance(&mut rng, n);
+        let mut y = vec![0.0; n + 1];
+        m.discrete().eval(&z, &d, &mut y);
+        let m_tot: f64 = FLOWS.iter().sum();
+        let t_ret: f64 = (0..n).map(|i| FLOWS[i] * z[i]).sum::<f64>() / m_tot;
+        let t_mix = 0.3 * d[0] + 0.7 * t_ret;
+        let (t_sc, t_cs) = (z[n], z[2 * n + 1]);
+        let cool = Mlp::new(3, 3).unwrap();
+        let net_c = cool.value(&[t_mix, t_sc, t_cs], &p[l.cooling_net..l.cooling_net + 16]);
+        let sc_next = match form {
+            MapForm::Bounded => t_sc + 10.0 * net_c,
+            _ => 20.0 + 10.0 * net_c,
+        };
+        assert!((y[0] - sc_next).abs() < 1e-12);
+        for i in 0..n {
+            let w = &p[l.reheat_net(i)..l.reheat_net(i) + l.reheat_params];
+            let (t_sh, t_zs) = (z[n + 1 + i], z[2 * n + 2 + i]);
+            let expected = match form {
+                MapForm::Paper => {
+                    20.0 + 10.0 * Mlp::new(3, 3).unwrap().value(&[t_sh, t_sc, t_zs], w)
+                }
+                MapForm::ZoneAware => {
+                    20.0 + 10.0 * Mlp::new(4, 3).unwrap().value(&[t_sh, t_sc, t_zs, z[i]], w)
+                }
+                MapForm::Bounded => {
+                    let x = Mlp::new(4, 3).unwrap().value(&[t_sh, t_sc, t_zs, z[i]], w);
+                    sc_next + 25.0 / (1.0 + (-x).exp())
+                }
+            };
+            assert!((y[1 + i] - expected).abs() < 1e-12, "{form:?} zone {i}");
+            if form == MapForm::Bounded {
+                assert!(y[1 + i] >= y[0]);
+            }
+        }
+    }
+}
+
+#[test]
+fn discrete_derivatives_match_finite_differences() {
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    for form in [MapForm::Paper, MapForm::ZoneAware, MapForm::Bounded] {
+        let m = office5(form, SupplyHold::FirstOrder);
+        let map = m.discrete();
+        for trial in 0..6 {
+            let p = m.random_params(10 + trial);
+            let z = discrete_point(&m, &mut rng, &p);
+            let d = disturbance(&mut rng, 5);
+            let lambda: Vec<f64> = (0..6).map(|_| rng.random_range(-1.0..1.0)).collect();
+            assert_ok(
+                &format!("discrete {form:?}"),
+                &check_smooth_map(&map, &z, &d, &lambda),
+            );
+        }
+    }
+}
+
+#[test]
+fn discrete_patterns_follow_the_form() {
+    let n = 5;
+    let nn0 = 3 * n + 2 + 23;
+    for form in [MapForm::Paper, MapForm::ZoneAware, MapForm::Bounded] {
+        let m = office5(form, SupplyHold::FirstOrder);
+        let l = *m.layout();
+        let pat = m.discrete().jacobian_pattern();
+        let has = |o: usize, v: usize| pat.contains(&(o, v));
+        // The cooling output never sees the reheat state or inputs, nor RC parameters.
+        for &(o, v) in &pat {
+            assert!(
+                !(3 * n + 2..nn0).contains(&v),
+                "RC parameter in the discrete map ({o},{v})"
+            );
+            if o == 0 {
+                assert!(v < n + 1 || v == 2 * n + 1 || (nn0..nn0 + 16).contains(&v));
+            }
+        }
+        // Reheat of zone 1: its own net; the zone temperature only when the form sees it
+        // (or, for `bounded`, through T_mix in T_sc,k+1).
+        let own = 3 * n + 2 + l.reheat_net(1);
+        assert!(has(2, own) && !has(2, 3 * n + 2 + l.reheat_net(2)));
+        assert_eq!(has(2, 1), form != MapForm::Paper);
+        assert_eq!(has(2, 0), form == MapForm::Bounded);
+        assert_eq!(has(2, nn0), form == MapForm::Bounded);
+    }
+}
+
+#[test]
+fn outputs_match_formulas_and_derivatives() {
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let m = office5(MapForm::Bounded, SupplyHold::FirstOrder);
+    let out = m.outputs();
+    let n = 5;
+    assert!(out.hessian_pattern().is_empty());
+    for _ in 0..5 {
+        let z = temps(&mut rng, 2 * n + 1);
+        let d = disturbance(&mut rng, n);
+        let mut y = vec![0.0; n + 4];
+        out.eval(&z, &d, &mut y);
+        let m_tot: f64 = FLOWS.iter().sum();
+        let t_mix = 0.3 * d[0] + 0.7 * (0..n).map(|i| FLOWS[i] * z[i]).sum::<f64>() / m_tot;
+        let p_c = m_tot * C_PA_J_PER_KG_K * (t_mix - z[n]);
+        let p_h: f64 = (0..n)
+            .map(|i| FLOWS[i] * C_PA_J_PER_KG_K * (z[n + 1 + i] - z[n]))
+            .sum();
+        assert!((y[0] - t_mix).abs() < 1e-12);
+        assert_eq!(y[1], z[n]);
+        assert_eq!(&y[2..2 + n], &z[n + 1..]);
+        assert!((y[n + 2] - p_c).abs() < 1e-8 && (y[n + 3] - p_h).abs() < 1e-8);
+        let lambda: Vec<f64> = (0..n + 4).map(|_| rng.random_range(-1.0..1.0)).collect();
+        assert_ok("outputs", &check_smooth_map(&out, &z, &d, &lambda));
+    }
+}
+
+#[test]
+fn maps_work_for_other_graphs_and_hidden_sizes() {
+    // Three zones in a chain, 5 neurons, each form and hold.
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    for form in [MapForm::Paper, MapForm::ZoneAware, MapForm::Bounded] {
+        for hold in [SupplyHold::FirstOrder, SupplyHold::ZeroOrder] {
+            let mut spec = LearnedModelSpec::new(3, vec![(0, 1), (1, 2)], vec![0.5, 1.0, 2.0], 0.2);
+            spec.form = form;
+            spec.hold = hold;
+            spec.hidden = 5;
+            let m = LearnedModel::new(spec).unwrap();
+            let k_r = form.reheat_inputs();
+            assert_eq!(m.n_params(), 9 + 2 + (5 * 3 + 11) + 3 * (5 * k_r + 11));
+            let p = m.random_params(7);
+            let (rhs, disc) = (m.rhs(), m.discrete());
+            let mut z = temps(&mut rng, 3 + 4 + 4 + 4);
+            z.extend_from_slice(&p);
+            let mut c = disturbance(&mut rng, 3);
+            c.push(0.8);
+            let lam: Vec<f64> = (0..4).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let scaled = Scaled {
+                map: &rhs,
+                factor: 1e4,
+            };
+            assert_ok("chain rhs", &check_smooth_map(&scaled, &z, &c, &lam[..3]));
+            let mut zd = temps(&mut rng, 3 + 4 + 4);
+            zd.extend_from_slice(&p);
+            assert_ok(
+                "chain discrete",
+                &check_smooth_map(&disc, &zd, &c[..5], &lam),
+            );
+        }
+    }
+}
+
+#[test]
+fn simulation_matches_the_exact_single_zone_solution() {
+    // One zone, zero-order hold, constant T_sh: T(t) = T∞ + (T0 − T∞) e^{−t/τ}.
+    let mut spec = LearnedModelSpec::new(1, vec![], vec![1.5], 0.3);
+    spec.hold = SupplyHold::ZeroOrder;
+    spec.form = MapForm::Paper;
+    let m = LearnedModel::new(spec).unwrap();
+    let l = *m.layout();
+    let mut p = vec![0.0; m.n_params()];
+    p[l.c_mj_per_k] = 3.4;
+    p[l.u_amb_kw_per_k] = 0.4;
+    p[l.a_m2] = 5.0;
+    // Paper reheat map with zero weights: T_sh,k+1 = 20 + 10·0 = 20, and start at 20 too.
+    let (t_amb, eta, q) = (31.0, 600.0, 4000.0);
+    let d = vec![t_amb, eta, q];
+    let (xc0, xd0) = (vec![24.0], vec![20.0, 20.0]);
+    let k = 12;
+    let inputs = vec![vec![13.0, 21.0]; k];
+    let traj = m
+        .simulate(&p, &xc0, &xd0, &inputs, &vec![d; k], 300.0, 20)
+        .unwrap();
+    let mc = 1.5 * C_PA_J_PER_KG_K;
+    let g = 400.0 + mc;
+    let t_inf = (400.0 * t_amb + q + 5.0 * eta + mc * 20.0) / g;
+    let tau_s = 3.4e6 / g;
+    for (j, x) in traj.xc.iter().enumerate() {
+        let exact = t_inf + (xc0[0] - t_inf) * (-(j as f64) * 300.0 / tau_s).exp();
+        assert!(
+            (x[0] - exact).abs() < 1e-7,
+            "sample {j}: {} vs {exact}",
+            x[0]
+        );
+    }
+    assert_eq!(traj.xc.len(), k + 1);
+    assert!(traj.xd.iter().skip(1).all(|x| (x[0] - 20.0).abs() < 1e-12));
+}
+
+#[test]
+fn simulation_converges_in_substeps_and_uses_the_discrete_map() {
+    let m = office5(MapForm::Bounded, SupplyHold::FirstOrder);
+    let mut rng = ChaCha8Rng::seed_from_u64(40);
+    let mut p = m.random_params(0);
+    // Realistic RC values so the run is a building, not a random stiff system.
+    let l = *m.layout();
+    for i in 0..5 {
+        p[l.c_mj_per_k + i] = 5.0;
+    }
+    let k = 24;
+    let inputs: Vec<Vec<f64>> = (0..k).map(|_| temps(&mut rng, 6)).collect();
+    let dist: Vec<Vec<f64>> = (0..k).map(|_| disturbance(&mut rng, 5)).collect();
+    let (xc0, xd0) = (vec![23.0; 5], vec![14.0, 20.0, 20.0, 20.0, 20.0, 20.0]);
+    let a = m
+        .simulate(&p, &xc0, &xd0, &inputs, &dist, 300.0, 20)
+        .unwrap();
+    let b = m
+        .simulate(&p, &xc0, &xd0, &inputs, &dist, 300.0, 80)
+        .unwrap();
+    let diff =
+        a.xc.iter()
+            .zip(&b.xc)
+            .flat_map(|(x, y)| x.iter().zip(y).map(|(u, v)| (u - v).abs()))
+            .fold(0.0, f64::max);
+    assert!(diff < 1e-8, "{diff}");
+    // Discrete states follow the discrete map exactly.
+    let disc = m.discrete();
+    let mut y = vec![0.0; 6];
+    for j in 0..k {
+        let mut z = b.xc[j].clone();
+        z.extend_from_slice(&b.xd[j]);
+        z.extend_from_slice(&inputs[j]);
+        z.extend_from_slice(&p);
+        disc.eval(&z, &dist[j], &mut y);
+        assert_eq!(y, b.xd[j + 1]);
+    }
+}
+
+#[test]
+fn simulation_rejects_bad_arguments() {
+    let m = office5(MapForm::Bounded, SupplyHold::FirstOrder);
+    let p = m.random_params(0);
+    let (xc0, xd0) = (vec![23.0; 5], vec![14.0; 6]);
+    let u = vec![vec![13.0; 6]; 3];
+    let d = vec![vec![25.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 3];
+    assert!(matches!(
+        m.simulate(&p[..100], &xc0, &xd0, &u, &d, 300.0, 10),
+        Err(SimulationError::Length {
+            expected: 134,
+            got: 100,
+            ..
+        })
+    ));
+    assert!(matches!(
+        m.simulate(&p, &xc0, &xd0, &u, &d[..2], 300.0, 10),
+        Err(SimulationError::TooFewDisturbances { needed: 3, got: 2 })
+    ));
+    let mut bad_u = u.clone();
+    bad_u[1].pop();
+    match m.simulate(&p, &xc0, &xd0, &bad_u, &d, 300.0, 10) {
+        Err(SimulationError::Length {
+            field,
+            expected: 6,
+            got: 5,
+        }) => assert_eq!(field, "inputs[1]"),
+        other => panic!("{other:?}"),
+    }
+    assert!(matches!(
+        m.simulate(&p, &xc0, &xd0, &u, &d, 0.0, 10),
+        Err(SimulationError::Step { .. })
+    ));
+    let mut p_nan = p.clone();
+    p_nan[0] = f64::NAN;
+    assert_eq!(
+        m.simulate(&p_nan, &xc0, &xd0, &u, &d, 300.0, 10),
+        Err(SimulationError::NonFinite { sample: 0 })
+    );
+}
