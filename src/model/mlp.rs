@@ -85,17 +85,17 @@ impl Mlp {
         self.n_inputs + self.n_params()
     }
 
-    /// Stacked index of W1[h][m].
+    /// Stacked index of `W1[h][m]`.
     pub fn w1_index(&self, h: usize, m: usize) -> usize {
         self.n_inputs + h * self.n_inputs + m
     }
 
-    /// Stacked index of b1[h].
+    /// Stacked index of `b1[h]`.
     pub fn b1_index(&self, h: usize) -> usize {
         self.n_inputs + self.hidden * self.n_inputs + h
     }
 
-    /// Stacked index of w2[h].
+    /// Stacked index of `w2[h]`.
     pub fn w2_index(&self, h: usize) -> usize {
         self.n_inputs + self.hidden * (self.n_inputs + 1) + h
     }

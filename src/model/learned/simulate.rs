@@ -13,7 +13,7 @@ pub enum SimulationError {
     /// A vector has the wrong length.
     #[error("learned simulation: {field} has length {got}, expected {expected}")]
     Length {
-        /// Which argument (e.g. "inputs[3]").
+        /// Which argument (e.g. `inputs[3]`).
         field: String,
         /// Required length.
         expected: usize,
