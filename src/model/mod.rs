@@ -2,7 +2,11 @@
 
 pub mod check;
 mod hvac;
+pub mod learned;
 mod map;
+pub mod mlp;
 
 pub use hvac::{HvacModel, HvacOutputs};
+pub use learned::{LearnedModel, LearnedModelSpec, MapForm, SupplyHold};
 pub use map::SmoothMap;
+pub use mlp::Mlp;
