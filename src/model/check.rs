@@ -7,6 +7,12 @@
 use super::SmoothMap;
 
 /// Worst discrepancy found in one derivative block.
+///
+/// Errors are relative to the size of the derivatives: an entry's error is divided by
+/// max(|FD|, 1e-3·M, 1e-300), where M is the largest |FD| entry of its output row (Jacobian)
+/// or of the whole block (Hessian), so maps with tiny outputs (K/s) are checked as strictly
+/// as maps with O(1) outputs, and FD noise on entries that are structurally zero is not
+/// mistaken for an error.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct BlockError {
     /// Largest |analytic − FD|.
@@ -22,9 +28,9 @@ pub struct BlockError {
 }
 
 impl BlockError {
-    fn record(&mut self, row: usize, col: usize, analytic: f64, fd: f64) {
+    fn record(&mut self, row: usize, col: usize, analytic: f64, fd: f64, scale: f64) {
         let abs = (analytic - fd).abs();
-        let rel = abs / fd.abs().max(1.0);
+        let rel = abs / fd.abs().max(1e-3 * scale).max(1e-300);
         // NaN counts as the worst error.
         if abs > self.max_abs || abs.is_nan() {
             self.max_abs = abs;
@@ -103,39 +109,135 @@ pub fn check_smooth_map(map: &dyn SmoothMap, z: &[f64], c: &[f64], lambda: &[f64
         hess0[r * n_in + cc] += v;
     }
 
+    // Dense FD Jacobian (of eval) and FD Hessian (of the analytic λᵀJ), column by column.
+    let mut fd_jac = vec![0.0; n_out * n_in];
+    let mut fd_hess = vec![0.0; n_in * n_in];
     let mut zp = z.to_vec();
     let mut yp = vec![0.0; n_out];
     let mut ym = vec![0.0; n_out];
     for i in 0..n_in {
-        let h = 1e-6 * z[i].abs().max(1.0);
+        let h = 1e-5 * z[i].abs().max(1.0);
         zp[i] = z[i] + h;
         map.eval(&zp, c, &mut yp);
-        let jp_plus = dense_jac(&zp);
+        let jac_plus = dense_jac(&zp);
         zp[i] = z[i] - h;
         map.eval(&zp, c, &mut ym);
-        let jp_minus = dense_jac(&zp);
+        let jac_minus = dense_jac(&zp);
         zp[i] = z[i];
         for o in 0..n_out {
-            let fd = (yp[o] - ym[o]) / (2.0 * h);
-            let k = o * n_in + i;
-            out.jacobian.record(o, i, jac0[k], fd);
-            if !declared_j[k] && fd.abs() > 1e-7 * (1.0 + yp[o].abs()) {
-                out.jacobian.outside_pattern += 1;
-            }
+            fd_jac[o * n_in + i] = (yp[o] - ym[o]) / (2.0 * h);
         }
         // Column i of the Hessian: d/dz_i of Σ_o λ_o ∂y_o/∂z_r, for rows r ≥ i.
         for r in i..n_in {
-            let fd: f64 = lambda
+            fd_hess[r * n_in + i] = lambda
                 .iter()
                 .enumerate()
-                .map(|(o, l)| l * (jp_plus[o * n_in + r] - jp_minus[o * n_in + r]) / (2.0 * h))
+                .map(|(o, l)| l * (jac_plus[o * n_in + r] - jac_minus[o * n_in + r]) / (2.0 * h))
                 .sum();
+        }
+    }
+    for o in 0..n_out {
+        let row = &fd_jac[o * n_in..(o + 1) * n_in];
+        let scale = row.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        for i in 0..n_in {
+            let k = o * n_in + i;
+            out.jacobian.record(o, i, jac0[k], fd_jac[k], scale);
+            if !declared_j[k] && fd_jac[k].abs() > 1e-6 * scale.max(1e-300) {
+                out.jacobian.outside_pattern += 1;
+            }
+        }
+    }
+    let scale = fd_hess.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    for r in 0..n_in {
+        for i in 0..=r {
             let k = r * n_in + i;
-            out.hessian.record(r, i, hess0[k], fd);
-            if !declared_h[k] && fd.abs() > 1e-6 {
+            out.hessian.record(r, i, hess0[k], fd_hess[k], scale);
+            if !declared_h[k] && fd_hess[k].abs() > 1e-5 * scale.max(1e-300) {
                 out.hessian.outside_pattern += 1;
             }
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// y0 = s·a·b, y1 = s·exp(a) with a tiny scale s (like a right-hand side in K/s), and
+    /// optional errors planted in one Jacobian and one Hessian entry.
+    struct Tiny {
+        jac_error: f64,
+        hess_error: f64,
+    }
+    const S: f64 = 1e-6;
+    impl SmoothMap for Tiny {
+        fn n_in(&self) -> usize {
+            2
+        }
+        fn n_out(&self) -> usize {
+            2
+        }
+        fn n_data(&self) -> usize {
+            0
+        }
+        fn jacobian_pattern(&self) -> Vec<(usize, usize)> {
+            vec![(0, 0), (0, 1), (1, 0)]
+        }
+        fn hessian_pattern(&self) -> Vec<(usize, usize)> {
+            vec![(1, 0), (0, 0)]
+        }
+        fn eval(&self, z: &[f64], _: &[f64], y: &mut [f64]) {
+            y[0] = S * z[0] * z[1];
+            y[1] = S * z[0].exp();
+        }
+        fn jacobian(&self, z: &[f64], _: &[f64], v: &mut [f64]) {
+            v[0] = S * z[1] * (1.0 + self.jac_error);
+            v[1] = S * z[0];
+            v[2] = S * z[0].exp();
+        }
+        fn hessian(&self, z: &[f64], _: &[f64], l: &[f64], v: &mut [f64]) {
+            v[0] = l[0] * S * (1.0 + self.hess_error);
+            v[1] = l[1] * S * z[0].exp();
+        }
+    }
+
+    #[test]
+    fn exact_derivatives_pass_and_small_errors_on_tiny_maps_are_caught() {
+        let (z, l) = ([1.3, 0.7], [2.0, -1.0]);
+        let exact = check_smooth_map(
+            &Tiny {
+                jac_error: 0.0,
+                hess_error: 0.0,
+            },
+            &z,
+            &[],
+            &l,
+        );
+        assert!(
+            exact.jacobian.ok(1e-6) && exact.hessian.ok(1e-4),
+            "{exact:?}"
+        );
+        let bad_j = check_smooth_map(
+            &Tiny {
+                jac_error: 1e-4,
+                hess_error: 0.0,
+            },
+            &z,
+            &[],
+            &l,
+        );
+        assert!(!bad_j.jacobian.ok(1e-6), "{bad_j:?}");
+        assert_eq!(bad_j.jacobian.at, (0, 0));
+        let bad_h = check_smooth_map(
+            &Tiny {
+                jac_error: 0.0,
+                hess_error: 1e-2,
+            },
+            &z,
+            &[],
+            &l,
+        );
+        assert!(!bad_h.hessian.ok(1e-4), "{bad_h:?}");
+    }
 }

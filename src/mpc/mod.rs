@@ -1,0 +1,337 @@
+//! Economic MPC (DESIGN.md §8): one controller over the generic transcription, used with
+//! the learned model and its estimated state (LBMPC) and with the plant model and the true
+//! state (EXMPC).
+
+mod problem;
+mod settings;
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+pub use problem::{MpcProblem, J_PER_KWH};
+pub use settings::MpcSettings;
+
+use crate::model::HvacModel;
+use crate::nlp::{self, SolveControl, SolveStatus, StartPoint, WarmStart};
+use crate::transcription::{simulate, TranscriptionError};
+
+/// What the MPC knows about the next N samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcForecast {
+    /// The model's disturbance vector at nodes 0..=N.
+    pub disturbances: Vec<Vec<f64>>,
+    /// Comfort band (T_heat, T_cool) in °C at nodes 0..=N, the stricter of the two values
+    /// at a node where the band changes.
+    pub comfort_c: Vec<(f64, f64)>,
+    /// Upper limit T_sc^u in °C at nodes 0..=N.
+    pub t_sc_upper_c: Vec<f64>,
+}
+
+/// The state and model data of one MPC solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcInput<'a> {
+    /// Continuous states at t_k (true plant state for EXMPC, estimate for LBMPC).
+    pub xc: &'a [f64],
+    /// Discrete states at t_k.
+    pub xd: &'a [f64],
+    /// Model parameters (empty for the plant model).
+    pub params: &'a [f64],
+    /// The input applied over the previous interval, u_{k−1}.
+    pub u_prev: &'a [f64],
+    /// Forecast over the horizon.
+    pub forecast: &'a MpcForecast,
+}
+
+/// Where the input to apply came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputSource {
+    /// The first input of this solve's optimal plan.
+    Optimal,
+    /// The solve failed: the previous plan, shifted by this many samples.
+    ShiftedPlan(usize),
+    /// The solve failed and no plan is left: the caller must apply its fallback (the RBC).
+    NoPlan,
+}
+
+/// Outcome of one MPC step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcStep {
+    /// Input to apply, u_k = [T_cs, T_zs,1..n]; `None` with `InputSource::NoPlan`.
+    pub u: Option<Vec<f64>>,
+    /// Where `u` came from.
+    pub source: InputSource,
+    /// Ipopt's status of this solve.
+    pub status: SolveStatus,
+    /// Raw Ipopt code.
+    pub ipopt_code: i32,
+    /// Ipopt iterations.
+    pub iterations: usize,
+    /// Wall time of the whole step (set-up, solve, extraction).
+    pub wall_time: Duration,
+    /// Objective value (kWh-equivalent).
+    pub objective: f64,
+    /// Whether the solve was warm-started.
+    pub warm: bool,
+    /// Planned inputs u_k..u_{k+N−1} (of this solve, successful or not).
+    pub plan: Vec<Vec<f64>>,
+    /// Predicted zone temperatures at nodes 1..=N.
+    pub predicted_zones_c: Vec<Vec<f64>>,
+}
+
+/// Errors that stop an MPC from being built or stepped (not solver failures: those are
+/// handled by the fallback and reported in `MpcStep`).
+#[derive(Debug, thiserror::Error)]
+pub enum MpcError {
+    /// The transcription could not be built.
+    #[error(transparent)]
+    Transcription(#[from] TranscriptionError),
+    /// An input has the wrong shape.
+    #[error("MPC input `{what}` has length {got}, expected {want}")]
+    Shape {
+        /// Which input.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The length expected.
+        want: usize,
+    },
+    /// An input is not finite.
+    #[error("MPC input `{what}` is not finite at index {index}")]
+    NotFinite {
+        /// Which input.
+        what: &'static str,
+        /// The first bad index.
+        index: usize,
+    },
+}
+
+/// The economic MPC with its warm start and fallback plan.
+pub struct EconomicMpc {
+    model: Arc<dyn HvacModel>,
+    settings: MpcSettings,
+    problem: MpcProblem,
+    warm: Option<WarmStart>,
+    plan: Vec<Vec<f64>>,
+    plan_age: usize,
+}
+
+impl EconomicMpc {
+    /// Builds the MPC's NLP once for `model` and `settings`.
+    pub fn new(model: Arc<dyn HvacModel>, settings: MpcSettings) -> Result<Self, MpcError> {
+        let mut problem = MpcProblem::new(model.as_ref(), &settings)?;
+        problem.set_input_bounds(settings.t_cs_bounds_c, settings.t_zs_bounds_c);
+        Ok(Self {
+            model,
+            settings,
+            problem,
+            warm: None,
+            plan: Vec::new(),
+            plan_age: 0,
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// The underlying problem (for instance files, derivative checks and sizes).
+    pub fn problem(&self) -> &MpcProblem {
+        &self.problem
+    }
+
+    /// Mutable access to the problem, e.g. to narrow input bounds (a trust region).
+    pub fn problem_mut(&mut self) -> &mut MpcProblem {
+        &mut self.problem
+    }
+
+    /// Forgets the warm start and the fallback plan.
+    pub fn reset(&mut self) {
+        self.warm = None;
+        self.plan.clear();
+        self.plan_age = 0;
+    }
+
+    /// Loads the data of one sample into the NLP.
+    pub fn load(&mut self, input: &MpcInput<'_>) -> Result<(), MpcError> {
+        let dims = self.model.dims();
+        let n_nodes = self.settings.horizon + 1;
+        check("xc", input.xc, dims.n_xc)?;
+        check("xd", input.xd, dims.n_xd)?;
+        check("params", input.params, dims.n_p)?;
+        check("u_prev", input.u_prev, dims.n_u)?;
+        let f = input.forecast;
+        for (what, len) in [
+            ("forecast.disturbances", f.disturbances.len()),
+            ("forecast.comfort_c", f.comfort_c.len()),
+            ("forecast.t_sc_upper_c", f.t_sc_upper_c.len()),
+        ] {
+            if len != n_nodes {
+                return Err(MpcError::Shape {
+                    what,
+                    got: len,
+                    want: n_nodes,
+                });
+            }
+        }
+        let p = &mut self.problem;
+        for (s, &v) in p.nlp.xc_node(0).to_vec().iter().zip(input.xc) {
+            p.nlp.set_value(*s, v);
+        }
+        for (s, &v) in p.nlp.xd_node(0).to_vec().iter().zip(input.xd) {
+            p.nlp.set_value(*s, v);
+        }
+        for (s, &v) in p.nlp.params().to_vec().iter().zip(input.params) {
+            p.nlp.set_value(*s, v);
+        }
+        for (k, d) in f.disturbances.iter().enumerate() {
+            check("forecast.disturbances[k]", d, dims.n_d)?;
+            p.nlp.set_disturbance(k, d);
+        }
+        for l in 1..n_nodes {
+            p.set_node_limits(
+                l,
+                f.comfort_c[l],
+                f.t_sc_upper_c[l],
+                self.settings.t_sc_min_c,
+            );
+        }
+        p.set_previous_input(input.u_prev);
+        Ok(())
+    }
+
+    /// Cold-start guess: the model simulated with u_{k−1} held, slacks at the violations.
+    fn cold_guess(&mut self, input: &MpcInput<'_>) {
+        let n_h = self.settings.horizon;
+        let inputs = vec![input.u_prev.to_vec(); n_h];
+        let radau = crate::collocation::Radau::new(self.settings.degree)
+            .expect("degree was validated when the problem was built");
+        let traj = simulate(
+            self.model.as_ref(),
+            input.xc,
+            input.xd,
+            &inputs,
+            input.params,
+            &input.forecast.disturbances,
+            self.settings.dt_s,
+            &radau.tau[1..],
+            4,
+        );
+        let p = &mut self.problem;
+        p.nlp.set_guess_from_trajectory(&traj);
+        for k in 0..n_h {
+            for (s, &v) in p.nlp.input(k).to_vec().iter().zip(input.u_prev) {
+                p.nlp.set_value(*s, v);
+            }
+        }
+        for l in 1..=n_h {
+            let (lo, hi) = input.forecast.comfort_c[l];
+            for (i, &(s_lo, s_hi)) in p.slacks[l - 1].clone().iter().enumerate() {
+                let tz = traj.xc[l][i];
+                p.nlp
+                    .set_value(crate::transcription::Src::Var(s_lo), (lo - tz).max(0.0) + 1e-3);
+                p.nlp
+                    .set_value(crate::transcription::Src::Var(s_hi), (tz - hi).max(0.0) + 1e-3);
+            }
+        }
+    }
+
+    /// One MPC step: load the data, solve (warm or cold), and choose the input to apply.
+    pub fn step(&mut self, input: &MpcInput<'_>) -> Result<MpcStep, MpcError> {
+        let started = Instant::now();
+        self.load(input)?;
+        let warm = self.settings.warm_start && self.warm.is_some();
+        let mut options = self.settings.ipopt.clone();
+        let start = match (&self.warm, warm) {
+            (Some(w), true) => {
+                let nlp = &self.problem.nlp;
+                options = options.mu_init(self.settings.warm_mu_init);
+                StartPoint::Warm(WarmStart {
+                    x: nlp.shift_vars(&w.x),
+                    lambda: nlp.shift_rows(&w.lambda),
+                    z_lower: nlp.shift_vars(&w.z_lower),
+                    z_upper: nlp.shift_vars(&w.z_upper),
+                })
+            }
+            _ => {
+                self.cold_guess(input);
+                StartPoint::Cold
+            }
+        };
+        let mut control = SolveControl::new();
+        if let Some(d) = self.settings.deadline {
+            control = control.deadline(started + d);
+        }
+        let result = nlp::solve(&mut self.problem.nlp, &options, &start, control);
+        let n_h = self.settings.horizon;
+        let n = self.problem.n_zones;
+        let (status, code, iterations, objective, x) = match result {
+            Ok(sol) => {
+                let ok = sol.status.is_success();
+                let out = (
+                    sol.status,
+                    sol.ipopt_code,
+                    sol.iterations,
+                    sol.objective,
+                    sol.x.clone(),
+                );
+                self.warm = ok.then(|| sol.warm_start());
+                out
+            }
+            Err(e) => {
+                self.warm = None;
+                let _ = e;
+                (SolveStatus::InternalError, i32::MIN, 0, f64::NAN, Vec::new())
+            }
+        };
+        let nlp = &self.problem.nlp;
+        let (plan, predicted) = if x.is_empty() {
+            (Vec::new(), Vec::new())
+        } else {
+            let plan: Vec<Vec<f64>> = (0..n_h).map(|k| nlp.values(nlp.input(k), &x)).collect();
+            let pred = (1..=n_h)
+                .map(|l| nlp.values(&nlp.xc_node(l)[..n], &x))
+                .collect();
+            (plan, pred)
+        };
+        let (u, source) = if status.is_success() {
+            self.plan = plan.clone();
+            self.plan_age = 0;
+            (Some(plan[0].clone()), InputSource::Optimal)
+        } else if self.plan_age + 1 < self.plan.len() {
+            self.plan_age += 1;
+            (
+                Some(self.plan[self.plan_age].clone()),
+                InputSource::ShiftedPlan(self.plan_age),
+            )
+        } else {
+            (None, InputSource::NoPlan)
+        };
+        Ok(MpcStep {
+            u,
+            source,
+            status,
+            ipopt_code: code,
+            iterations,
+            wall_time: started.elapsed(),
+            objective,
+            warm,
+            plan,
+            predicted_zones_c: predicted,
+        })
+    }
+}
+
+fn check(what: &'static str, v: &[f64], want: usize) -> Result<(), MpcError> {
+    if v.len() != want {
+        return Err(MpcError::Shape {
+            what,
+            got: v.len(),
+            want,
+        });
+    }
+    if let Some(index) = v.iter().position(|x| !x.is_finite()) {
+        return Err(MpcError::NotFinite { what, index });
+    }
+    Ok(())
+}

@@ -1,0 +1,154 @@
+//! The economic MPC's NLP over the generic transcription (DESIGN.md §8).
+//!
+//! min Σ_{l=1..N} (P_c,l + P_h,l)·Δt/3.6e6 + Σ_{l=0..N−1} R‖u_l − u_{l−1}‖² + ρ Σ (s⁻ + s⁺)
+//! s.t. the model, T_heat − s⁻ ≤ T_z ≤ T_cool + s⁺, T_sc,min ≤ T_sc ≤ T_sc^u(t_l),
+//! T_sc ≤ T_sh,i ≤ T_sh,max, T_sc ≤ T_mix at nodes 1..N, and the input bounds.
+
+use super::MpcSettings;
+use crate::model::{HvacModel, HvacOutputs};
+use crate::transcription::{
+    CollocationNlp, Freedom, OcpBuilder, OcpSpec, QuadId, Src, TranscriptionError,
+};
+
+/// Joules per kWh.
+pub const J_PER_KWH: f64 = 3.6e6;
+
+/// The MPC's NLP with handles to the data that change from sample to sample.
+pub struct MpcProblem {
+    /// The transcribed NLP.
+    pub nlp: CollocationNlp,
+    /// Zone count n.
+    pub n_zones: usize,
+    /// Comfort rows (lower, upper) for node l = 1..N (index l−1), zone i.
+    pub comfort_rows: Vec<Vec<(usize, usize)>>,
+    /// T_sc rows for node l = 1..N.
+    pub t_sc_rows: Vec<usize>,
+    /// Slack variables (s⁻, s⁺) per node l = 1..N, zone i.
+    pub slacks: Vec<Vec<(usize, usize)>>,
+    /// Move-penalty terms of the first interval, whose offsets are −u_{k−1}.
+    pub first_moves: Vec<QuadId>,
+}
+
+impl MpcProblem {
+    /// Builds the NLP for `model` with the shape of `settings`.
+    pub fn new(model: &dyn HvacModel, settings: &MpcSettings) -> Result<Self, TranscriptionError> {
+        let n = model.n_zones();
+        let out = HvacOutputs { n };
+        let spec = OcpSpec {
+            intervals: settings.horizon,
+            dt_s: settings.dt_s,
+            degree: settings.degree,
+            initial_state: Freedom::Fixed,
+            inputs: Freedom::Free,
+            parameters: Freedom::Fixed,
+            process_noise: false,
+        };
+        let mut b = OcpBuilder::new(model, spec)?;
+        let n_u = b.dims().n_u;
+        if n_u != n + 1 {
+            return Err(TranscriptionError::Spec(format!(
+                "an HVAC model with {n} zones needs {} inputs, it has {n_u}",
+                n + 1
+            )));
+        }
+        let energy_coef = settings.dt_s / J_PER_KWH;
+        let inf = f64::INFINITY;
+        let mut comfort_rows = Vec::new();
+        let mut t_sc_rows = Vec::new();
+        let mut slacks = Vec::new();
+        for l in 1..=settings.horizon {
+            let s = b.add_variables(2 * n, 0.0, inf, Some((l, "slack")));
+            let mut rows_l = Vec::with_capacity(n);
+            let mut slack_l = Vec::with_capacity(n);
+            for i in 0..n {
+                let tz = b.xc_node(l)[i];
+                let (s_lo, s_hi) = (s.start + 2 * i, s.start + 2 * i + 1);
+                let lo = b.add_row(
+                    &[(tz, 1.0), (Src::Var(s_lo), 1.0)],
+                    -inf,
+                    inf,
+                    Some((l, "comfort_lo", i)),
+                );
+                let hi = b.add_row(
+                    &[(tz, 1.0), (Src::Var(s_hi), -1.0)],
+                    -inf,
+                    inf,
+                    Some((l, "comfort_hi", i)),
+                );
+                b.add_objective_linear(Src::Var(s_lo), settings.rho_kwh_per_k);
+                b.add_objective_linear(Src::Var(s_hi), settings.rho_kwh_per_k);
+                rows_l.push((lo, hi));
+                slack_l.push((s_lo, s_hi));
+            }
+            comfort_rows.push(rows_l);
+            slacks.push(slack_l);
+
+            let e = b.add_outputs(l);
+            b.route_to_objective(e, out.p_c(), energy_coef);
+            b.route_to_objective(e, out.p_h(), energy_coef);
+            let r_sc = b.add_row(&[], settings.t_sc_min_c, inf, Some((l, "t_sc", 0)));
+            b.route_to_row(e, HvacOutputs::T_SC, r_sc, 1.0);
+            t_sc_rows.push(r_sc);
+            let r_mix = b.add_row(&[], -inf, 0.0, Some((l, "t_mix", 0)));
+            b.route_to_row(e, HvacOutputs::T_SC, r_mix, 1.0);
+            b.route_to_row(e, HvacOutputs::T_MIX, r_mix, -1.0);
+            for i in 0..n {
+                let r = b.add_row(&[], 0.0, inf, Some((l, "t_sh_lo", i)));
+                b.route_to_row(e, out.t_sh(i), r, 1.0);
+                b.route_to_row(e, HvacOutputs::T_SC, r, -1.0);
+                let r = b.add_row(&[], -inf, settings.t_sh_max_c, Some((l, "t_sh_hi", i)));
+                b.route_to_row(e, out.t_sh(i), r, 1.0);
+            }
+        }
+        let r = settings.r_kwh_per_k2;
+        let mut first_moves = Vec::with_capacity(n_u);
+        for k in 0..settings.horizon {
+            let u_k = b.input(k).to_vec();
+            for (i, &u) in u_k.iter().enumerate() {
+                if k == 0 {
+                    first_moves.push(b.add_objective_quadratic(&[(u, 1.0)], 0.0, r));
+                } else {
+                    let prev = b.input(k - 1)[i];
+                    b.add_objective_quadratic(&[(u, 1.0), (prev, -1.0)], 0.0, r);
+                }
+            }
+        }
+        Ok(Self {
+            nlp: b.build(),
+            n_zones: n,
+            comfort_rows,
+            t_sc_rows,
+            slacks,
+            first_moves,
+        })
+    }
+
+    /// Sets the input bounds on every interval.
+    pub fn set_input_bounds(&mut self, t_cs_c: (f64, f64), t_zs_c: (f64, f64)) {
+        for k in 0..self.nlp.spec().intervals {
+            let u = self.nlp.input(k).to_vec();
+            self.nlp.set_bounds(u[0], t_cs_c.0, t_cs_c.1);
+            for &s in &u[1..] {
+                self.nlp.set_bounds(s, t_zs_c.0, t_zs_c.1);
+            }
+        }
+    }
+
+    /// Sets the comfort band and the T_sc upper limit of node l (1..=N).
+    pub fn set_node_limits(&mut self, l: usize, band_c: (f64, f64), t_sc_upper_c: f64, t_sc_min_c: f64) {
+        let inf = f64::INFINITY;
+        for &(lo, hi) in &self.comfort_rows[l - 1] {
+            self.nlp.set_row_bounds(lo, band_c.0, inf);
+            self.nlp.set_row_bounds(hi, -inf, band_c.1);
+        }
+        self.nlp
+            .set_row_bounds(self.t_sc_rows[l - 1], t_sc_min_c, t_sc_upper_c);
+    }
+
+    /// Sets the previous input u_{k−1} of the first move penalty.
+    pub fn set_previous_input(&mut self, u_prev: &[f64]) {
+        for (q, &u) in self.first_moves.iter().zip(u_prev) {
+            self.nlp.set_quad_offset(*q, -u);
+        }
+    }
+}

@@ -1,0 +1,108 @@
+//! Typed settings of the economic MPC (DESIGN.md §8), with a builder.
+
+use std::time::Duration;
+
+use crate::nlp::IpoptOptions;
+
+/// Settings of the economic MPC. Defaults are DESIGN.md §8's.
+#[derive(Debug, Clone)]
+pub struct MpcSettings {
+    /// Horizon N in samples (48 = 4 h at 5 min).
+    pub horizon: usize,
+    /// Radau collocation degree d.
+    pub degree: usize,
+    /// Sample time Δt in seconds.
+    pub dt_s: f64,
+    /// Input-move weight R in kWh/K², the same on every input.
+    pub r_kwh_per_k2: f64,
+    /// Comfort-slack weight ρ in kWh per K per zone per sample (exact L1 penalty).
+    pub rho_kwh_per_k: f64,
+    /// Bounds on the cooling-coil setpoint T_cs in °C.
+    pub t_cs_bounds_c: (f64, f64),
+    /// Bounds on the zone reheat setpoints T_zs,i in °C.
+    pub t_zs_bounds_c: (f64, f64),
+    /// Lower bound on the cooling supply temperature T_sc in °C.
+    pub t_sc_min_c: f64,
+    /// Upper bound on the reheat supply temperatures T_sh,i in °C.
+    pub t_sh_max_c: f64,
+    /// Start each solve from the shifted previous solution (primal and multipliers).
+    pub warm_start: bool,
+    /// Barrier parameter for warm starts (small: the shifted point is near-optimal).
+    pub warm_mu_init: f64,
+    /// Wall-clock limit of one solve; a solve past it counts as failed.
+    pub deadline: Option<Duration>,
+    /// Ipopt options for every solve.
+    pub ipopt: IpoptOptions,
+}
+
+impl Default for MpcSettings {
+    fn default() -> Self {
+        Self {
+            horizon: 48,
+            degree: 4,
+            dt_s: 300.0,
+            r_kwh_per_k2: 0.05,
+            rho_kwh_per_k: 20.0,
+            t_cs_bounds_c: (11.0, 30.0),
+            t_zs_bounds_c: (12.0, 26.0),
+            t_sc_min_c: 10.0,
+            t_sh_max_c: 45.0,
+            warm_start: true,
+            warm_mu_init: 1e-6,
+            deadline: None,
+            ipopt: IpoptOptions::new().tol(1e-6).max_iter(500),
+        }
+    }
+}
+
+impl MpcSettings {
+    /// Starts from the defaults.
+    pub fn builder() -> Self {
+        Self::default()
+    }
+    /// Sets the horizon N.
+    pub fn horizon(mut self, n: usize) -> Self {
+        self.horizon = n;
+        self
+    }
+    /// Sets the collocation degree d.
+    pub fn degree(mut self, d: usize) -> Self {
+        self.degree = d;
+        self
+    }
+    /// Sets the input-move weight R.
+    pub fn move_weight(mut self, r_kwh_per_k2: f64) -> Self {
+        self.r_kwh_per_k2 = r_kwh_per_k2;
+        self
+    }
+    /// Sets the comfort-slack weight ρ.
+    pub fn slack_weight(mut self, rho_kwh_per_k: f64) -> Self {
+        self.rho_kwh_per_k = rho_kwh_per_k;
+        self
+    }
+    /// Sets the T_cs bounds (e.g. the identification data's range for LBMPC).
+    pub fn t_cs_bounds(mut self, lo_c: f64, hi_c: f64) -> Self {
+        self.t_cs_bounds_c = (lo_c, hi_c);
+        self
+    }
+    /// Sets the T_zs bounds.
+    pub fn t_zs_bounds(mut self, lo_c: f64, hi_c: f64) -> Self {
+        self.t_zs_bounds_c = (lo_c, hi_c);
+        self
+    }
+    /// Turns warm starts on or off.
+    pub fn warm_start(mut self, on: bool) -> Self {
+        self.warm_start = on;
+        self
+    }
+    /// Sets a wall-clock deadline per solve.
+    pub fn deadline(mut self, d: Option<Duration>) -> Self {
+        self.deadline = d;
+        self
+    }
+    /// Replaces the Ipopt options.
+    pub fn ipopt(mut self, options: IpoptOptions) -> Self {
+        self.ipopt = options;
+        self
+    }
+}
