@@ -316,3 +316,30 @@ impl LearnedModel {
         LearnedOutputs::new(self)
     }
 }
+
+impl crate::transcription::CollocationModel for LearnedModel {
+    fn dims(&self) -> crate::transcription::ModelDims {
+        crate::transcription::ModelDims {
+            n_xc: self.n_xc(),
+            n_xd: self.n_xd(),
+            n_u: self.n_u(),
+            n_p: self.n_params(),
+            n_d: self.n_d(),
+        }
+    }
+    fn rhs(&self) -> crate::transcription::SharedMap {
+        std::sync::Arc::new(LearnedModel::rhs(self))
+    }
+    fn discrete(&self) -> Option<crate::transcription::SharedMap> {
+        Some(std::sync::Arc::new(LearnedModel::discrete(self)))
+    }
+    fn outputs(&self) -> crate::transcription::SharedMap {
+        std::sync::Arc::new(LearnedModel::outputs(self))
+    }
+}
+
+impl crate::model::HvacModel for LearnedModel {
+    fn n_zones(&self) -> usize {
+        self.spec.n_zones
+    }
+}
