@@ -1,5 +1,29 @@
 //! Nonlinear programming through Ipopt: the `Nlp` trait, a safe solver, derivative checks.
+//!
+//! [`IpoptSolver`] (or the function [`solve`]) hands an [`Nlp`] to Ipopt 3.11 with typed
+//! [`IpoptOptions`], cold or warm [`StartPoint`]s and a per-solve [`SolveControl`]
+//! (intermediate callback, wall-clock deadline), and returns an owned [`Solution`] with a
+//! grouped [`SolveStatus`]. All Ipopt calls are serialised by one process-wide lock (see
+//! [`solver`]); use processes for parallel solves.
 
+mod callbacks;
+mod error;
+mod options;
 mod problem;
+mod solution;
+pub mod solver;
+mod status;
+mod structure;
 
+pub use callbacks::IterationCallback;
+pub use error::{Matrix, SolveError, SparsityError};
+pub use options::{
+    HessianApproximation, IpoptOptions, LinearSolver, MuStrategy, OptionValue, OutputFile,
+    WarmStartOptions, IPOPT_DEFAULT_BOUND_INF, SOLVER_OWNED_OPTIONS,
+};
 pub use problem::{Bounds, EvalError, EvalResult, Nlp, NlpDims, Sparsity};
+pub use solution::{
+    Callback, EvalFailure, IterationInfo, Solution, StartPoint, WarmStart, MAX_RECORDED_FAILURES,
+};
+pub use solver::{solve, validate_options, IpoptSolver, SolveControl, IPOPT_LOCK};
+pub use status::{Limit, SolveStatus, Stall};

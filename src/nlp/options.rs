@@ -1,0 +1,419 @@
+//! Typed Ipopt options with silent, reproducible defaults and pass-through by name.
+//!
+//! Every solve creates a fresh Ipopt problem and applies these options to it, so one solve
+//! never inherits option state from another. The defaults make Ipopt silent (`print_level`
+//! 0, `sb` yes) and stop a stray `ipopt.opt` in the working directory from changing a solve
+//! (`option_file_name` ""). Ipopt itself checks names, types and ranges when the options
+//! are applied; a rejection comes back as [`SolveError::Option`](super::SolveError::Option)
+//! naming the option.
+
+use std::path::PathBuf;
+
+/// Infinite-bound threshold Ipopt uses by default (`nlp_upper_bound_inf`): bounds at or
+/// beyond ±1e19 are treated as absent.
+pub const IPOPT_DEFAULT_BOUND_INF: f64 = 1e19;
+
+/// Option names the solver sets itself from the kind of start point; a value given here
+/// is rejected at solve time, because `warm_start_init_point yes` without multipliers makes
+/// Ipopt 3.11 fail with code -100.
+pub const SOLVER_OWNED_OPTIONS: &[&str] = &["warm_start_init_point"];
+
+/// The value of one Ipopt option; Ipopt distinguishes the three kinds strictly.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OptionValue {
+    /// A string option (`AddIpoptStrOption`).
+    Str(String),
+    /// A real option (`AddIpoptNumOption`).
+    Num(f64),
+    /// An integer option (`AddIpoptIntOption`).
+    Int(i32),
+}
+
+impl std::fmt::Display for OptionValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OptionValue::Str(s) => write!(f, "\"{s}\""),
+            OptionValue::Num(v) => write!(f, "{v:e}"),
+            OptionValue::Int(v) => write!(f, "{v}"),
+        }
+    }
+}
+
+impl From<&str> for OptionValue {
+    fn from(v: &str) -> Self {
+        OptionValue::Str(v.to_string())
+    }
+}
+
+impl From<String> for OptionValue {
+    fn from(v: String) -> Self {
+        OptionValue::Str(v)
+    }
+}
+
+impl From<f64> for OptionValue {
+    fn from(v: f64) -> Self {
+        OptionValue::Num(v)
+    }
+}
+
+impl From<i32> for OptionValue {
+    fn from(v: i32) -> Self {
+        OptionValue::Int(v)
+    }
+}
+
+/// Barrier-parameter update strategy (`mu_strategy`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MuStrategy {
+    /// Fiacco-McCormick monotone decrease (Ipopt's default).
+    Monotone,
+    /// Adaptive update; often fewer iterations on well-scaled problems.
+    Adaptive,
+}
+
+impl MuStrategy {
+    fn as_str(self) -> &'static str {
+        match self {
+            MuStrategy::Monotone => "monotone",
+            MuStrategy::Adaptive => "adaptive",
+        }
+    }
+}
+
+/// Sparse symmetric indefinite linear solver (`linear_solver`). Debian's Ipopt ships MUMPS
+/// only; the HSL names are here for builds that have them, and Ipopt rejects them otherwise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinearSolver {
+    /// MUMPS (sequential in Debian's build).
+    Mumps,
+    /// HSL MA27.
+    Ma27,
+    /// HSL MA57.
+    Ma57,
+    /// HSL MA86.
+    Ma86,
+    /// HSL MA97.
+    Ma97,
+    /// Pardiso.
+    Pardiso,
+}
+
+impl LinearSolver {
+    fn as_str(self) -> &'static str {
+        match self {
+            LinearSolver::Mumps => "mumps",
+            LinearSolver::Ma27 => "ma27",
+            LinearSolver::Ma57 => "ma57",
+            LinearSolver::Ma86 => "ma86",
+            LinearSolver::Ma97 => "ma97",
+            LinearSolver::Pardiso => "pardiso",
+        }
+    }
+}
+
+/// Source of the Lagrangian Hessian (`hessian_approximation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HessianApproximation {
+    /// The analytic Hessian from `Nlp::hessian_values` (default).
+    Exact,
+    /// L-BFGS; `Nlp::hessian_values` is then never called.
+    LimitedMemory,
+}
+
+impl HessianApproximation {
+    fn as_str(self) -> &'static str {
+        match self {
+            HessianApproximation::Exact => "exact",
+            HessianApproximation::LimitedMemory => "limited-memory",
+        }
+    }
+}
+
+/// How a warm start (primal point and all multipliers) is pushed into the interior.
+///
+/// Ipopt's defaults (bound push 1e-3, μ 0.1) move a good warm start far from the previous
+/// optimum; a warm start wants small pushes and a small initial barrier parameter. These
+/// are applied only to solves started from a [`WarmStart`](super::WarmStart), after the
+/// pass-through options, so they win over a cold-start `mu_init`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WarmStartOptions {
+    /// `warm_start_bound_push` and `warm_start_slack_bound_push`.
+    pub bound_push: f64,
+    /// `warm_start_bound_frac` and `warm_start_slack_bound_frac`.
+    pub bound_frac: f64,
+    /// `warm_start_mult_bound_push`: smallest bound multiplier accepted from the start.
+    pub mult_bound_push: f64,
+    /// `mu_init` for warm solves; `None` keeps the cold-start value.
+    pub mu_init: Option<f64>,
+}
+
+impl Default for WarmStartOptions {
+    fn default() -> Self {
+        Self {
+            bound_push: 1e-8,
+            bound_frac: 1e-8,
+            mult_bound_push: 1e-8,
+            mu_init: Some(1e-6),
+        }
+    }
+}
+
+/// An Ipopt output file (`OpenIpoptOutputFile`) with its own print level, for debugging and
+/// for parsing Ipopt's derivative checker; the console stays silent.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OutputFile {
+    /// Path of the file (overwritten).
+    pub path: PathBuf,
+    /// Ipopt print level of the file, 0-12.
+    pub print_level: i32,
+}
+
+/// Ipopt options for one solver: an ordered list of (name, value) plus warm-start settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IpoptOptions {
+    entries: Vec<(String, OptionValue)>,
+    warm_start: WarmStartOptions,
+    output_file: Option<OutputFile>,
+}
+
+impl Default for IpoptOptions {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl IpoptOptions {
+    /// Silent defaults: `print_level` 0, `sb` yes, `option_file_name` "".
+    pub fn new() -> Self {
+        let mut o = Self {
+            entries: Vec::new(),
+            warm_start: WarmStartOptions::default(),
+            output_file: None,
+        };
+        o.set("print_level", 0);
+        o.set("sb", "yes");
+        o.set("option_file_name", "");
+        o
+    }
+
+    /// Sets (or replaces) an option by Ipopt name; the value's kind picks the Ipopt call.
+    pub fn set(&mut self, name: &str, value: impl Into<OptionValue>) -> &mut Self {
+        let value = value.into();
+        match self.entries.iter_mut().find(|(n, _)| n == name) {
+            Some(entry) => entry.1 = value,
+            None => self.entries.push((name.to_string(), value)),
+        }
+        self
+    }
+
+    /// Builder form of [`set`](Self::set): any Ipopt option by name.
+    pub fn with(mut self, name: &str, value: impl Into<OptionValue>) -> Self {
+        self.set(name, value);
+        self
+    }
+
+    /// Builder: a string option by name.
+    pub fn str_option(self, name: &str, value: &str) -> Self {
+        self.with(name, value)
+    }
+
+    /// Builder: a real option by name.
+    pub fn num_option(self, name: &str, value: f64) -> Self {
+        self.with(name, value)
+    }
+
+    /// Builder: an integer option by name.
+    pub fn int_option(self, name: &str, value: i32) -> Self {
+        self.with(name, value)
+    }
+
+    /// The value set for `name`, if any.
+    pub fn get(&self, name: &str) -> Option<&OptionValue> {
+        self.entries.iter().find(|(n, _)| n == name).map(|(_, v)| v)
+    }
+
+    /// Removes an option so that Ipopt's default applies.
+    pub fn remove(&mut self, name: &str) -> Option<OptionValue> {
+        let i = self.entries.iter().position(|(n, _)| n == name)?;
+        Some(self.entries.remove(i).1)
+    }
+
+    /// All options in the order they are applied.
+    pub fn entries(&self) -> &[(String, OptionValue)] {
+        &self.entries
+    }
+
+    /// Desired relative convergence tolerance (`tol`).
+    pub fn tol(self, v: f64) -> Self {
+        self.with("tol", v)
+    }
+
+    /// Tolerance for "solved to acceptable level" (`acceptable_tol`).
+    pub fn acceptable_tol(self, v: f64) -> Self {
+        self.with("acceptable_tol", v)
+    }
+
+    /// Consecutive acceptable iterations before stopping there (`acceptable_iter`).
+    pub fn acceptable_iter(self, v: u32) -> Self {
+        self.with("acceptable_iter", saturate(v))
+    }
+
+    /// Absolute constraint-violation tolerance (`constr_viol_tol`).
+    pub fn constr_viol_tol(self, v: f64) -> Self {
+        self.with("constr_viol_tol", v)
+    }
+
+    /// Iteration limit (`max_iter`).
+    pub fn max_iter(self, v: u32) -> Self {
+        self.with("max_iter", saturate(v))
+    }
+
+    /// Initial barrier parameter (`mu_init`) of cold solves.
+    pub fn mu_init(self, v: f64) -> Self {
+        self.with("mu_init", v)
+    }
+
+    /// Barrier update strategy (`mu_strategy`).
+    pub fn mu_strategy(self, v: MuStrategy) -> Self {
+        self.with("mu_strategy", v.as_str())
+    }
+
+    /// Linear solver (`linear_solver`).
+    pub fn linear_solver(self, v: LinearSolver) -> Self {
+        self.with("linear_solver", v.as_str())
+    }
+
+    /// Exact or quasi-Newton Hessian (`hessian_approximation`).
+    pub fn hessian_approximation(self, v: HessianApproximation) -> Self {
+        self.with("hessian_approximation", v.as_str())
+    }
+
+    /// Console print level (`print_level`, 0-12); 0 is silent.
+    pub fn print_level(self, v: i32) -> Self {
+        self.with("print_level", v)
+    }
+
+    /// Cold-start bound push (`bound_push`).
+    pub fn bound_push(self, v: f64) -> Self {
+        self.with("bound_push", v)
+    }
+
+    /// Cold-start bound fraction (`bound_frac`).
+    pub fn bound_frac(self, v: f64) -> Self {
+        self.with("bound_frac", v)
+    }
+
+    /// NLP scaling (`nlp_scaling_method`: "gradient-based", "none", ...).
+    pub fn nlp_scaling_method(self, v: &str) -> Self {
+        self.with("nlp_scaling_method", v)
+    }
+
+    /// Ipopt's own CPU-time limit (`max_cpu_time`, s). It counts process CPU time, so with
+    /// several threads busy it fires early; prefer a wall-clock deadline in
+    /// [`SolveControl`](super::SolveControl).
+    pub fn max_cpu_time(self, v: f64) -> Self {
+        self.with("max_cpu_time", v)
+    }
+
+    /// Settings for solves started from a warm start.
+    pub fn warm_start_options(mut self, v: WarmStartOptions) -> Self {
+        self.warm_start = v;
+        self
+    }
+
+    /// The warm-start settings in force.
+    pub fn warm_start(&self) -> &WarmStartOptions {
+        &self.warm_start
+    }
+
+    /// Writes Ipopt's log to a file at `print_level` (the console stays as configured).
+    pub fn output_file(mut self, path: impl Into<PathBuf>, print_level: i32) -> Self {
+        self.output_file = Some(OutputFile {
+            path: path.into(),
+            print_level,
+        });
+        self
+    }
+
+    /// The output file, if one is configured.
+    pub fn output(&self) -> Option<&OutputFile> {
+        self.output_file.as_ref()
+    }
+
+    /// Value Ipopt treats as +∞ for bounds: `nlp_upper_bound_inf` if set, else 1e19.
+    pub(crate) fn upper_bound_inf(&self) -> f64 {
+        match self.get("nlp_upper_bound_inf") {
+            Some(OptionValue::Num(v)) if v.is_finite() => v.max(IPOPT_DEFAULT_BOUND_INF),
+            _ => IPOPT_DEFAULT_BOUND_INF,
+        }
+    }
+
+    /// Value Ipopt treats as −∞ for bounds: `nlp_lower_bound_inf` if set, else −1e19.
+    pub(crate) fn lower_bound_inf(&self) -> f64 {
+        match self.get("nlp_lower_bound_inf") {
+            Some(OptionValue::Num(v)) if v.is_finite() => v.min(-IPOPT_DEFAULT_BOUND_INF),
+            _ => -IPOPT_DEFAULT_BOUND_INF,
+        }
+    }
+}
+
+fn saturate(v: u32) -> i32 {
+    i32::try_from(v).unwrap_or(i32::MAX)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_silent_and_ignore_option_files() {
+        let o = IpoptOptions::new();
+        assert_eq!(o.get("print_level"), Some(&OptionValue::Int(0)));
+        assert_eq!(o.get("sb"), Some(&OptionValue::Str("yes".into())));
+        assert_eq!(
+            o.get("option_file_name"),
+            Some(&OptionValue::Str(String::new()))
+        );
+    }
+
+    #[test]
+    fn setting_twice_replaces_in_place() {
+        let o = IpoptOptions::new().tol(1e-6).max_iter(10).tol(1e-9);
+        assert_eq!(o.get("tol"), Some(&OptionValue::Num(1e-9)));
+        let names: Vec<_> = o.entries().iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            ["print_level", "sb", "option_file_name", "tol", "max_iter"]
+        );
+        assert_eq!(o.get("max_iter"), Some(&OptionValue::Int(10)));
+    }
+
+    #[test]
+    fn typed_setters_write_ipopt_spellings() {
+        let o = IpoptOptions::new()
+            .mu_strategy(MuStrategy::Adaptive)
+            .hessian_approximation(HessianApproximation::LimitedMemory)
+            .linear_solver(LinearSolver::Mumps)
+            .max_iter(u32::MAX);
+        assert_eq!(o.get("mu_strategy"), Some(&"adaptive".into()));
+        assert_eq!(
+            o.get("hessian_approximation"),
+            Some(&"limited-memory".into())
+        );
+        assert_eq!(o.get("linear_solver"), Some(&"mumps".into()));
+        assert_eq!(o.get("max_iter"), Some(&OptionValue::Int(i32::MAX)));
+    }
+
+    #[test]
+    fn infinite_bound_threshold_follows_the_option() {
+        let o = IpoptOptions::new();
+        assert_eq!(o.upper_bound_inf(), 1e19);
+        assert_eq!(o.lower_bound_inf(), -1e19);
+        let o = o
+            .num_option("nlp_upper_bound_inf", 1e25)
+            .num_option("nlp_lower_bound_inf", -1e22);
+        assert_eq!(o.upper_bound_inf(), 1e25);
+        assert_eq!(o.lower_bound_inf(), -1e22);
+    }
+}
