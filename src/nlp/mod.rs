@@ -7,7 +7,9 @@
 //! [`solver`]); use processes for parallel solves.
 
 mod callbacks;
+mod check;
 mod error;
+mod ipopt_check;
 mod options;
 mod problem;
 mod solution;
@@ -16,7 +18,12 @@ mod status;
 mod structure;
 
 pub use callbacks::IterationCallback;
+pub use check::{check_derivatives, BlockErrors, DerivativeReport, FdSettings};
 pub use error::{Matrix, SolveError, SparsityError};
+pub use ipopt_check::{
+    ipopt_derivative_test, parse_derivative_log, DerivativeTestOrder, IpoptDerivativeReport,
+    IpoptDerivativeTest,
+};
 pub use options::{
     HessianApproximation, IpoptOptions, LinearSolver, MuStrategy, OptionValue, OutputFile,
     WarmStartOptions, IPOPT_DEFAULT_BOUND_INF, SOLVER_OWNED_OPTIONS,

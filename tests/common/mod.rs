@@ -15,7 +15,10 @@ pub struct Hs071 {
 
 impl Default for Hs071 {
     fn default() -> Self {
-        Self { sum_sq: 40.0, wrong_hessian: false }
+        Self {
+            sum_sq: 40.0,
+            wrong_hessian: false,
+        }
     }
 }
 
@@ -26,7 +29,10 @@ pub const HS071_F: f64 = 17.014_017_3;
 
 impl Nlp for Hs071 {
     fn dims(&self) -> NlpDims {
-        NlpDims { n_vars: 4, n_cons: 2 }
+        NlpDims {
+            n_vars: 4,
+            n_cons: 2,
+        }
     }
     fn bounds(&self) -> Bounds {
         Bounds {
@@ -132,7 +138,11 @@ impl HangingChain {
         1.0 / self.intervals as f64
     }
     fn w(&self, k: usize) -> f64 {
-        if k == 0 || k == self.intervals { 0.5 } else { 1.0 }
+        if k == 0 || k == self.intervals {
+            0.5
+        } else {
+            1.0
+        }
     }
     /// Chain length 2C sinh(1/(2C)).
     pub fn length(&self) -> f64 {
@@ -153,7 +163,10 @@ impl HangingChain {
 impl Nlp for HangingChain {
     fn dims(&self) -> NlpDims {
         let n1 = self.intervals + 1;
-        NlpDims { n_vars: 2 * n1, n_cons: n1 }
+        NlpDims {
+            n_vars: 2 * n1,
+            n_cons: n1,
+        }
     }
     fn bounds(&self) -> Bounds {
         let n1 = self.intervals + 1;
@@ -165,7 +178,12 @@ impl Nlp for HangingChain {
         }
         let mut g = vec![0.0; n1];
         g[self.intervals] = self.length();
-        Bounds { x_lower, x_upper, g_lower: g.clone(), g_upper: g }
+        Bounds {
+            x_lower,
+            x_upper,
+            g_lower: g.clone(),
+            g_upper: g,
+        }
     }
     fn initial_point(&self) -> Vec<f64> {
         let depth = -self.exact_x(0.5).abs();
@@ -262,7 +280,10 @@ pub struct Infeasible;
 
 impl Nlp for Infeasible {
     fn dims(&self) -> NlpDims {
-        NlpDims { n_vars: 2, n_cons: 2 }
+        NlpDims {
+            n_vars: 2,
+            n_cons: 2,
+        }
     }
     fn bounds(&self) -> Bounds {
         Bounds {
@@ -289,16 +310,29 @@ impl Nlp for Infeasible {
         Ok(())
     }
     fn jacobian_sparsity(&self) -> Sparsity {
-        Sparsity { rows: vec![0, 0, 1, 1], cols: vec![0, 1, 0, 1] }
+        Sparsity {
+            rows: vec![0, 0, 1, 1],
+            cols: vec![0, 1, 0, 1],
+        }
     }
     fn jacobian_values(&mut self, x: &[f64], _: bool, v: &mut [f64]) -> EvalResult {
         v.copy_from_slice(&[2.0 * x[0], 2.0 * x[1], 1.0, 1.0]);
         Ok(())
     }
     fn hessian_sparsity(&self) -> Sparsity {
-        Sparsity { rows: vec![0, 1], cols: vec![0, 1] }
+        Sparsity {
+            rows: vec![0, 1],
+            cols: vec![0, 1],
+        }
     }
-    fn hessian_values(&mut self, _: &[f64], _: bool, sf: f64, l: &[f64], v: &mut [f64]) -> EvalResult {
+    fn hessian_values(
+        &mut self,
+        _: &[f64],
+        _: bool,
+        sf: f64,
+        l: &[f64],
+        v: &mut [f64],
+    ) -> EvalResult {
         v[0] = 2.0 * (sf + l[0]);
         v[1] = 2.0 * (sf + l[0]);
         Ok(())
