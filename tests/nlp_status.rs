@@ -300,8 +300,19 @@ fn wrong_start_vectors_are_rejected() {
 }
 
 #[test]
-fn the_solver_is_send_when_the_problem_is() {
+fn the_solver_is_send_when_the_problem_is_and_can_borrow_or_box_it() {
     fn assert_send<T: Send>() {}
     assert_send::<IpoptSolver<Hs071>>();
     assert_send::<IpoptSolver<&mut Hs071>>();
+    assert_send::<IpoptSolver<Box<dyn lbmpc::nlp::Nlp + Send>>>();
+
+    let mut problem = Hs071::default();
+    let sol = IpoptSolver::new(&mut problem, IpoptOptions::new())
+        .solve()
+        .expect("borrowed");
+    assert_eq!(sol.status, SolveStatus::Solved);
+    let boxed: Box<dyn lbmpc::nlp::Nlp + Send> = Box::new(problem);
+    let handle = std::thread::spawn(move || IpoptSolver::new(boxed, IpoptOptions::new()).solve());
+    let sol = handle.join().expect("thread").expect("boxed");
+    assert_eq!(sol.status, SolveStatus::Solved);
 }

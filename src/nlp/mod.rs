@@ -9,6 +9,7 @@
 mod callbacks;
 mod check;
 mod error;
+mod forward;
 mod ipopt_check;
 mod options;
 mod problem;
