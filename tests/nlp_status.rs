@@ -116,6 +116,22 @@ fn a_nan_objective_is_an_evaluation_failure() {
 }
 
 #[test]
+fn a_failed_trial_point_is_backtracked_and_recorded() {
+    let sol = faulty(Fault::ObjectiveFailsFarFromStart)
+        .solve()
+        .expect("solve");
+    assert_eq!(sol.status, SolveStatus::Solved);
+    assert!((sol.objective - common::HS071_F).abs() < 1e-6);
+    assert!(sol.eval_failure_count >= 1);
+    let first = &sol.eval_failures[0];
+    assert_eq!(
+        (first.callback, first.iteration),
+        (Callback::Objective, Some(0))
+    );
+    assert!(first.message.contains("out of range"), "{first}");
+}
+
+#[test]
 fn an_err_from_the_gradient_is_recorded_with_its_message() {
     let sol = faulty(Fault::GradientError)
         .solve()

@@ -344,6 +344,9 @@ impl Nlp for Infeasible {
 pub enum Fault {
     /// The objective returns NaN.
     NanObjective,
+    /// The objective returns an `Err` where x[0] > 1.12, which HS071's first full step
+    /// crosses (to 1.1255 from the start 1.01), so Ipopt must backtrack.
+    ObjectiveFailsFarFromStart,
     /// The gradient returns an `Err`.
     GradientError,
     /// The Hessian panics.
@@ -378,6 +381,12 @@ impl<P: Nlp> Nlp for Faulty<P> {
     fn objective(&mut self, x: &[f64], new_x: bool) -> EvalResult<f64> {
         if self.fault == Fault::NanObjective {
             return Ok(f64::NAN);
+        }
+        if self.fault == Fault::ObjectiveFailsFarFromStart && x[0] > 1.12 {
+            return Err(EvalError::new(format!(
+                "objective: x[0] = {} is out of range",
+                x[0]
+            )));
         }
         self.inner.objective(x, new_x)
     }
