@@ -293,3 +293,78 @@ fn shifting_moves_each_tagged_quantity_one_sample_earlier() {
     };
     assert_eq!(xs[p0], x[p0], "parameters do not shift");
 }
+
+fn random_point(nlp: &CollocationNlp, seed: u64) -> (Vec<f64>, Vec<f64>) {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let x0 = nlp.initial_point();
+    let x: Vec<f64> = x0.iter().map(|v| v + rng.random_range(-0.5..0.5)).collect();
+    let lambda: Vec<f64> = (0..nlp.n_rows())
+        .map(|_| rng.random_range(-2.0..2.0))
+        .collect();
+    (x, lambda)
+}
+
+use lbmpc::nlp::{
+    check_derivatives, ipopt_derivative_test, FdSettings, IpoptDerivativeTest, IpoptOptions, Nlp,
+};
+
+#[test]
+fn whole_nlp_derivatives_match_finite_differences() {
+    for (seed, spec) in [
+        (1, full_spec()),
+        (
+            2,
+            OcpSpec {
+                initial_state: Freedom::Fixed,
+                parameters: Freedom::Fixed,
+                process_noise: false,
+                degree: 4,
+                ..full_spec()
+            },
+        ),
+    ] {
+        let mut nlp = toy_problem(spec);
+        let (x, lambda) = random_point(&nlp, seed);
+        for obj_factor in [1.0, 0.0, 2.5] {
+            let r = check_derivatives(&mut nlp, &x, obj_factor, &lambda, &FdSettings::default())
+                .expect("check runs");
+            assert!(r.ok(1e-6, 1e-4), "seed {seed}, σ {obj_factor}:\n{r}");
+            assert!(r.jacobian.compared > 0 && r.hessian.compared > 0);
+        }
+    }
+}
+
+#[test]
+fn ipopt_derivative_checker_finds_no_errors() {
+    let mut nlp = toy_problem(full_spec());
+    let (x, _) = random_point(&nlp, 3);
+    let report = ipopt_derivative_test(
+        &mut nlp,
+        &x,
+        &IpoptOptions::new(),
+        &IpoptDerivativeTest::default(),
+    )
+    .expect("derivative test runs");
+    assert_eq!(report.errors, 0, "{:#?}", report.flagged);
+}
+
+#[test]
+fn toy_problem_solves_and_satisfies_its_dynamics() {
+    let mut nlp = toy_problem(full_spec());
+    let sol = lbmpc::nlp::solve(
+        &mut nlp,
+        &IpoptOptions::new().tol(1e-9),
+        &Default::default(),
+        Default::default(),
+    )
+    .expect("solve runs");
+    assert!(sol.status.is_success(), "{:?}", sol.status);
+    let max_viol = sol
+        .g
+        .iter()
+        .zip(nlp.bounds().g_lower.iter().zip(&nlp.bounds().g_upper))
+        .map(|(g, (lo, hi))| (lo - g).max(g - hi).max(0.0))
+        .fold(0.0, f64::max);
+    assert!(max_viol < 1e-7, "constraint violation {max_viol}");
+}
