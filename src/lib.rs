@@ -9,6 +9,7 @@
 
 pub mod collocation;
 pub mod model;
+pub mod mpc;
 pub mod nlp;
 pub mod provenance;
 pub mod schedule;
