@@ -7,8 +7,11 @@
 //!
 //! The technical reference is `DESIGN.md` of the project; symbols and units follow it.
 
+pub mod building;
+pub mod controller;
 pub mod model;
 pub mod nlp;
+pub mod plant;
 pub mod provenance;
 
 pub use provenance::Provenance;

@@ -1,0 +1,9 @@
+//! The building as data (DESIGN.md §2): zones, partitions, air flows and the plant's
+//! construction constants, so that any n-zone building runs through the same plant code.
+
+mod description;
+mod office5;
+mod validation;
+
+pub use description::{Adjacency, Building, Construction, Zone};
+pub use validation::BuildingError;

@@ -1,0 +1,20 @@
+//! The ground-truth plant (DESIGN.md §4): two-node zones, a central cooling coil and VAV
+//! reheat boxes behind smooth PI loops. The same `SmoothMap` right-hand side feeds the
+//! simulator and EXMPC, so the physics exists once.
+
+mod dynamics;
+mod layout;
+mod outputs;
+mod params;
+mod saturation;
+mod simulator;
+
+pub use dynamics::{PlantDynamics, ValveMode};
+pub use layout::PlantLayout;
+pub use outputs::PlantOutputs;
+pub use params::PlantParams;
+pub use saturation::SmoothSaturation;
+pub use simulator::{
+    AirTemperatures, Disturbance, PlantDisturbance, PlantMeasurement, SimError, Simulator,
+    SimulatorConfig,
+};
