@@ -33,14 +33,27 @@ fn office5_parameters_follow_the_geometry() {
     assert!((p.ua_wall_w_per_k[0] - 0.5 * (a_fac - a_win)).abs() < 1e-9);
     assert!((p.a_win_m2[0] - a_win).abs() < 1e-12);
     // Core: no facade, no infiltration.
-    assert_eq!((p.ua_win_w_per_k[4], p.ua_wall_w_per_k[4], p.a_win_m2[4]), (0.0, 0.0, 0.0));
-    let core_north = p.ua_partition_w_per_k.iter().find(|(i, j, _)| (*i, *j) == (0, 4)).unwrap();
+    assert_eq!(
+        (p.ua_win_w_per_k[4], p.ua_wall_w_per_k[4], p.a_win_m2[4]),
+        (0.0, 0.0, 0.0)
+    );
+    let core_north = p
+        .ua_partition_w_per_k
+        .iter()
+        .find(|(i, j, _)| (*i, *j) == (0, 4))
+        .unwrap();
     assert!((core_north.2 - 1.5 * 45.4 * 2.74).abs() < 1e-9);
 }
 
 /// Steady state of the §4 zone equations for fixed valves, written out from DESIGN.md
 /// (not from the code's Jacobian): unknowns [T_a (n), T_m (n)].
-fn linear_steady_state(p: &PlantParams, v_c: f64, v_h: &[f64], t_amb: f64, gains: f64) -> DVector<f64> {
+fn linear_steady_state(
+    p: &PlantParams,
+    v_c: f64,
+    v_h: &[f64],
+    t_amb: f64,
+    gains: f64,
+) -> DVector<f64> {
     let n = p.n_zones;
     let m_tot = p.m_tot_kg_per_s();
     let mut a = DMatrix::<f64>::zeros(2 * n, 2 * n);
@@ -88,7 +101,8 @@ fn held_valves_settle_to_the_linear_heat_balance() {
     for i in 0..5 {
         x0[l.v_h(i)] = v_h[i];
     }
-    let mut sim = Simulator::with_valve_mode(p.clone(), quiet(), x0.clone(), 0.0, ValveMode::Held).unwrap();
+    let mut sim =
+        Simulator::with_valve_mode(p.clone(), quiet(), x0.clone(), 0.0, ValveMode::Held).unwrap();
     let d = constant(&p, t_amb, &I_FACADE, gains);
     let dist = |_t: f64| d.clone();
     let u = [13.0, 12.0, 12.0, 12.0, 12.0, 12.0];
@@ -97,10 +111,19 @@ fn held_valves_settle_to_the_linear_heat_balance() {
     }
     let expect = linear_steady_state(&p, v_c, &v_h, t_amb, gains);
     let x = sim.state();
-    let worst = (0..10).map(|k| (x[k] - expect[k]).abs()).fold(0.0, f64::max);
-    println!("held valves: worst |T - T_ss| = {worst:.2e} K, T_a = {:?}", &x[..5]);
+    let worst = (0..10)
+        .map(|k| (x[k] - expect[k]).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "held valves: worst |T - T_ss| = {worst:.2e} K, T_a = {:?}",
+        &x[..5]
+    );
     assert!(worst < 1e-6, "worst deviation {worst} K");
-    assert_eq!(&x[2 * 5..], &x0[2 * 5..], "valves and integrators must stay held");
+    assert_eq!(
+        &x[2 * 5..],
+        &x0[2 * 5..],
+        "valves and integrators must stay held"
+    );
 }
 
 #[test]
@@ -118,9 +141,21 @@ fn pi_loops_settle_and_the_building_balance_closes() {
         m = sim.advance(&u, &dist).unwrap();
     }
     let x = sim.state().to_vec();
-    println!("PI steady state: T_sc = {}, T_a = {:?}, v_c = {}, v_h0 = {}", m.exact.t_sc_c, &x[..5], x[l.v_c()], x[l.v_h(0)]);
-    assert!(x[l.v_c()] > 0.05 && x[l.v_c()] < 0.95, "cooling valve should be modulating");
-    assert!(x[l.v_h(0)] > 0.05 && x[l.v_h(0)] < 0.95, "north reheat should be modulating");
+    println!(
+        "PI steady state: T_sc = {}, T_a = {:?}, v_c = {}, v_h0 = {}",
+        m.exact.t_sc_c,
+        &x[..5],
+        x[l.v_c()],
+        x[l.v_h(0)]
+    );
+    assert!(
+        x[l.v_c()] > 0.05 && x[l.v_c()] < 0.95,
+        "cooling valve should be modulating"
+    );
+    assert!(
+        x[l.v_h(0)] > 0.05 && x[l.v_h(0)] < 0.95,
+        "north reheat should be modulating"
+    );
     // Integral action with smooth back-calculation: dI/dt = 0 leaves the offset
     // e = −Ti (s(z) − z)/(K T_aw), since s(z) ≠ z even mid-range (DESIGN.md §4 as written).
     let sat = p.saturation();
@@ -133,7 +168,9 @@ fn pi_loops_settle_and_the_building_balance_closes() {
     println!("offsets: cooling {e_c:.3e} K (predicted {e_c_pred:.3e}), reheat {e_h:.3e} K (predicted {e_h_pred:.3e})");
     assert!((e_c - e_c_pred).abs() < 1e-8 && (e_h - e_h_pred).abs() < 1e-8);
     assert!(e_c.abs() < 0.01 && e_h.abs() < 0.05, "offsets {e_c} {e_h}");
-    assert!((x[l.v_c()] - sat.value(z_c)).abs() < 1e-10 && (x[l.v_h(0)] - sat.value(z_h)).abs() < 1e-10);
+    assert!(
+        (x[l.v_c()] - sat.value(z_c)).abs() < 1e-10 && (x[l.v_h(0)] - sat.value(z_h)).abs() < 1e-10
+    );
 
     // Whole building: envelope + gains + ventilation + reheat = cooling.
     let m_tot = p.m_tot_kg_per_s();
@@ -146,7 +183,11 @@ fn pi_loops_settle_and_the_building_balance_closes() {
             + p.shgc * p.a_win_m2[i] * I_FACADE[i];
     }
     println!("P_c = {:.3} W, loads = {:.3} W", m.p_c_w, loads);
-    assert!((loads - m.p_c_w).abs() < 1e-6 * m.p_c_w, "balance residual {} W", loads - m.p_c_w);
+    assert!(
+        (loads - m.p_c_w).abs() < 1e-6 * m.p_c_w,
+        "balance residual {} W",
+        loads - m.p_c_w
+    );
 
     // Meters: one steady sample's energy equals power × Δt.
     let next = sim.advance(&u, &dist).unwrap();

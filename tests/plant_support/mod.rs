@@ -13,7 +13,12 @@ pub fn office5() -> PlantParams {
 }
 
 /// Constant disturbances: ambient, per-zone facade irradiance, gains in W/m² of floor.
-pub fn constant(p: &PlantParams, t_amb_c: f64, i_facade: &[f64], gains_w_per_m2: f64) -> PlantDisturbance {
+pub fn constant(
+    p: &PlantParams,
+    t_amb_c: f64,
+    i_facade: &[f64],
+    gains_w_per_m2: f64,
+) -> PlantDisturbance {
     PlantDisturbance {
         t_amb_c,
         i_facade_w_per_m2: i_facade.to_vec(),
@@ -43,9 +48,21 @@ pub fn synthetic_day(p: &PlantParams) -> impl Fn(f64) -> PlantDisturbance + '_ {
     move |t_s: f64| {
         let h = t_s.rem_euclid(DAY_S) / 3600.0;
         let t_amb_c = 28.0 - 3.0 * (2.0 * PI * (h - 6.0) / 24.0).cos();
-        let sun = if (6.0..18.0).contains(&h) { (PI * (h - 6.0) / 12.0).sin() } else { 0.0 };
-        let morning = if (6.0..12.0).contains(&h) { (PI * (h - 6.0) / 6.0).sin() } else { 0.0 };
-        let afternoon = if (12.0..18.0).contains(&h) { (PI * (h - 12.0) / 6.0).sin() } else { 0.0 };
+        let sun = if (6.0..18.0).contains(&h) {
+            (PI * (h - 6.0) / 12.0).sin()
+        } else {
+            0.0
+        };
+        let morning = if (6.0..12.0).contains(&h) {
+            (PI * (h - 6.0) / 6.0).sin()
+        } else {
+            0.0
+        };
+        let afternoon = if (12.0..18.0).contains(&h) {
+            (PI * (h - 12.0) / 6.0).sin()
+        } else {
+            0.0
+        };
         let i_facade_w_per_m2 = vec![
             80.0 * sun,
             100.0 * sun + 350.0 * morning,
@@ -53,7 +70,11 @@ pub fn synthetic_day(p: &PlantParams) -> impl Fn(f64) -> PlantDisturbance + '_ {
             100.0 * sun + 350.0 * afternoon,
             0.0,
         ];
-        let occupancy = if (7.0..19.0).contains(&h) { 0.1 + 0.85 * (PI * (h - 7.0) / 12.0).sin() } else { 0.0 };
+        let occupancy = if (7.0..19.0).contains(&h) {
+            0.1 + 0.85 * (PI * (h - 7.0) / 12.0).sin()
+        } else {
+            0.0
+        };
         let gains = 4.0 + 23.7 * occupancy;
         PlantDisturbance {
             t_amb_c,
@@ -62,4 +83,3 @@ pub fn synthetic_day(p: &PlantParams) -> impl Fn(f64) -> PlantDisturbance + '_ {
         }
     }
 }
-
