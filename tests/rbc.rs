@@ -125,10 +125,10 @@ fn reset_baseline_reheats_to_the_lower_band() {
     let mut c = ResetRbc::new(3, ResetRbcConfig::default());
     let u = step(&mut c, 0.0, [20.8, 21.2, 23.0], OCC, true);
     assert_eq!(&u[1..], &[21.5, 12.0, 12.0]);
-    // Stays engaged at the tracked 21.5 (below the 22.0 release point) ...
-    assert_eq!(step(&mut c, 900.0, [21.5, 21.2, 23.0], OCC, true)[1], 21.5);
-    // ... and releases at T_heat + margin + hysteresis = 22.0.
-    assert_eq!(step(&mut c, 1200.0, [22.0, 21.2, 23.0], OCC, true)[1], 12.0);
+    // Stays engaged at and above the tracked 21.5 (below the 23.0 release point) ...
+    assert_eq!(step(&mut c, 900.0, [22.9, 21.2, 23.0], OCC, true)[1], 21.5);
+    // ... and releases at T_heat + margin + hysteresis = 23.0.
+    assert_eq!(step(&mut c, 1200.0, [23.0, 21.2, 23.0], OCC, true)[1], 12.0);
 }
 
 #[test]

@@ -172,7 +172,7 @@ impl Default for ResetRbcConfig {
     fn default() -> Self {
         Self {
             reheat_margin_k: 0.5,
-            reheat_hysteresis_k: 0.5,
+            reheat_hysteresis_k: 1.5,
             t_cs_min_c: 12.8,
             t_cs_max_c: 16.0,
             reset_full_cooling_margin_k: 0.5,
@@ -186,8 +186,15 @@ impl Default for ResetRbcConfig {
 }
 
 /// Good-practice baseline: reheat holds zones just above the lower band (engage below
-/// T_heat, track T_heat + margin, disengage at T_heat + margin + hysteresis), and in
+/// T_heat, track T_heat + 0.5 K, disengage at T_heat + 0.5 K + 1.5 K hysteresis), and in
 /// occupied hours the cooling supply setpoint is reset on the warmest zone.
+///
+/// Why the wide hysteresis: the air flows are constant, so a released zone is cooled by
+/// full-flow supply air at up to ~1 K per sample, and the 10-minute dwell then lets it
+/// fall ~1-2 K before reheat may re-engage. While engaged, the zone's own PI loop closes
+/// the valve when the zone is warm, so releasing only clearly warm zones costs little: on
+/// a synthetic June weekday a 0.5 K hysteresis dipped zones 0.72 K below T_heat, 1.5 K
+/// kept them in the band and used 4 % less coil energy.
 ///
 /// Reset law: with Δ = min_i (T_cool,i − T_z,i) over the measured zones (the warmest
 /// zone's distance below its cooling limit), the target is

@@ -174,6 +174,21 @@ fn check_len(what: &'static str, v: &[f64], expected: usize) -> Result<(), SimEr
     }
 }
 
+/// Number of RK4 steps per sample; the step must be positive and divide Δt.
+fn substeps(dt_s: f64, rk4_step_s: f64) -> Result<usize, SimError> {
+    let ratio = dt_s / rk4_step_s;
+    let n = ratio.round();
+    if rk4_step_s.is_finite() && rk4_step_s > 0.0 && n >= 1.0 && (ratio - n).abs() <= 1e-9 * ratio {
+        Ok(n as usize)
+    } else {
+        Err(SimError::Config {
+            field: "rk4_step_s",
+            value: rk4_step_s,
+            reason: "must be > 0 and divide dt_s",
+        })
+    }
+}
+
 /// The ground-truth plant: true state, time, AR(1) disturbance and random streams.
 #[derive(Debug, Clone)]
 pub struct Simulator {
@@ -235,11 +250,7 @@ impl Simulator {
                 return bad(field, value, "must be finite and >= 0");
             }
         }
-        let ratio = cfg.dt_s / cfg.rk4_step_s;
-        let n_sub = ratio.round();
-        if n_sub < 1.0 || (ratio - n_sub).abs() > 1e-9 * ratio {
-            return bad("rk4_step_s", cfg.rk4_step_s, "must divide dt_s");
-        }
+        let n_sub = substeps(cfg.dt_s, cfg.rk4_step_s)?;
         if !t0_s.is_finite() {
             return bad("t0_s", t0_s, "must be finite");
         }
@@ -261,7 +272,7 @@ impl Simulator {
         Ok(Self {
             dynamics: PlantDynamics::with_mode(params.clone(), mode),
             outputs: PlantOutputs::new(params),
-            n_sub: n_sub as usize,
+            n_sub,
             cfg,
             x: x0,
             t0_s,
@@ -272,6 +283,13 @@ impl Simulator {
             cooling_kwh_total: 0.0,
             heating_kwh_total: 0.0,
         })
+    }
+
+    /// Changes the RK4 step (must divide Δt); with `clone` this replays a run at another step.
+    pub fn set_rk4_step_s(&mut self, rk4_step_s: f64) -> Result<(), SimError> {
+        self.n_sub = substeps(self.cfg.dt_s, rk4_step_s)?;
+        self.cfg.rk4_step_s = rk4_step_s;
+        Ok(())
     }
 
     /// Current simulation time, s.
