@@ -9,9 +9,20 @@ use lbmpc::controller::{Rbc, RbcKind, RbcObservation, RuleBasedController};
 use lbmpc::plant::{Simulator, SimulatorConfig};
 use plant_support::{band, occupied, office5, synthetic_day};
 
-/// Runs `kind` closed-loop for `days` from 24 °C; returns the simulator at the start of
-/// the last day, that day's inputs, its zone trajectory and its (cooling, heating) kWh.
-fn rbc_run(kind: RbcKind, days: usize) -> (Simulator, Vec<Vec<f64>>, Vec<Vec<f64>>, (f64, f64)) {
+/// The last day of a closed-loop RBC run.
+struct DayRun {
+    /// Simulator at the start of the day (a fork point).
+    start: Simulator,
+    /// Inputs applied, one per sample.
+    inputs: Vec<Vec<f64>>,
+    /// Noise-free zone temperatures at the end of each sample.
+    zones: Vec<Vec<f64>>,
+    /// (cooling, heating) kWh over the day.
+    energy: (f64, f64),
+}
+
+/// Runs `kind` closed-loop for `days` from 24 °C and returns the last day.
+fn rbc_run(kind: RbcKind, days: usize) -> DayRun {
     let p = office5();
     let weather = synthetic_day(&p);
     let cfg = SimulatorConfig {
@@ -50,7 +61,12 @@ fn rbc_run(kind: RbcKind, days: usize) -> (Simulator, Vec<Vec<f64>>, Vec<Vec<f64
         sim.cooling_kwh_total() - energy.0,
         sim.heating_kwh_total() - energy.1,
     );
-    (day_start, inputs, zones, energy)
+    DayRun {
+        start: day_start,
+        inputs,
+        zones,
+        energy,
+    }
 }
 
 /// Replays `inputs` from `start` with a different RK4 step; returns zone trajectories.
@@ -74,7 +90,12 @@ fn max_diff(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
 
 #[test]
 fn halving_the_rk4_step_changes_zone_temperatures_by_less_than_a_millikelvin() {
-    let (start, inputs, zones_15, energy) = rbc_run(RbcKind::Paper, 2);
+    let DayRun {
+        start,
+        inputs,
+        zones: zones_15,
+        energy,
+    } = rbc_run(RbcKind::Paper, 2);
     let zones_15_replayed = replay(&start, &inputs, 15.0);
     assert_eq!(
         max_diff(&zones_15, &zones_15_replayed),
@@ -97,8 +118,10 @@ fn halving_the_rk4_step_changes_zone_temperatures_by_less_than_a_millikelvin() {
 
 #[test]
 fn rbc_keeps_occupied_comfort_and_the_reset_baseline_saves_energy() {
-    let (_, inputs_p, zones_p, e_p) = rbc_run(RbcKind::Paper, 2);
-    let (_, _, zones_r, e_r) = rbc_run(RbcKind::Reset, 2);
+    let paper = rbc_run(RbcKind::Paper, 2);
+    let reset = rbc_run(RbcKind::Reset, 2);
+    let (inputs_p, zones_p, e_p) = (paper.inputs, paper.zones, paper.energy);
+    let (zones_r, e_r) = (reset.zones, reset.energy);
     // Worst excursion outside [21, 24] from 08:00 (one hour after the band tightens) to 19:00.
     let worst = |zones: &[Vec<f64>]| {
         zones[96..228]

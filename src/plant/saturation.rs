@@ -56,8 +56,10 @@ mod tests {
     #[test]
     fn saturation_limits_and_derivatives() {
         let s = SmoothSaturation { beta: 20.0 };
-        assert!((s.value(0.0) - 2f64.ln() / 20.0).abs() < 1e-15);
-        assert!((s.value(1.0) - (1.0 - 2f64.ln() / 20.0)).abs() < 1e-12);
+        // s(0) = [ln 2 − ln(1 + e^{−β})]/β ≈ ln2/β, and s(1) = 1 − s(0) by symmetry.
+        let s0 = (2f64.ln() - (-20f64).exp().ln_1p()) / 20.0;
+        assert!((s.value(0.0) - s0).abs() < 1e-16 && (s0 - 2f64.ln() / 20.0).abs() < 1e-9);
+        assert!((s.value(1.0) - (1.0 - s0)).abs() < 1e-15);
         assert!(s.value(-1e6).abs() < 1e-300 && (s.value(1e6) - 1.0).abs() < 1e-15);
         assert!(s.slope(1e6) == 0.0 && s.curvature(-1e6) == 0.0);
         for &z in &[-0.7, -0.05, 0.0, 0.3, 0.5, 0.96, 1.02, 1.4] {
