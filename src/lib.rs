@@ -7,10 +7,13 @@
 //!
 //! The technical reference is `DESIGN.md` of the project; symbols and units follow it.
 
+pub mod building;
 pub mod collocation;
+pub mod controller;
 pub mod model;
 pub mod mpc;
 pub mod nlp;
+pub mod plant;
 pub mod provenance;
 pub mod schedule;
 pub mod transcription;
