@@ -228,10 +228,14 @@ impl EconomicMpc {
             let (lo, hi) = input.forecast.comfort_c[l];
             for (i, &(s_lo, s_hi)) in p.slacks[l - 1].clone().iter().enumerate() {
                 let tz = traj.xc[l][i];
-                p.nlp
-                    .set_value(crate::transcription::Src::Var(s_lo), (lo - tz).max(0.0) + 1e-3);
-                p.nlp
-                    .set_value(crate::transcription::Src::Var(s_hi), (tz - hi).max(0.0) + 1e-3);
+                p.nlp.set_value(
+                    crate::transcription::Src::Var(s_lo),
+                    (lo - tz).max(0.0) + 1e-3,
+                );
+                p.nlp.set_value(
+                    crate::transcription::Src::Var(s_hi),
+                    (tz - hi).max(0.0) + 1e-3,
+                );
             }
         }
     }
@@ -281,7 +285,13 @@ impl EconomicMpc {
             Err(e) => {
                 self.warm = None;
                 let _ = e;
-                (SolveStatus::InternalError, i32::MIN, 0, f64::NAN, Vec::new())
+                (
+                    SolveStatus::InternalError,
+                    i32::MIN,
+                    0,
+                    f64::NAN,
+                    Vec::new(),
+                )
             }
         };
         let nlp = &self.problem.nlp;

@@ -135,7 +135,13 @@ impl MpcProblem {
     }
 
     /// Sets the comfort band and the T_sc upper limit of node l (1..=N).
-    pub fn set_node_limits(&mut self, l: usize, band_c: (f64, f64), t_sc_upper_c: f64, t_sc_min_c: f64) {
+    pub fn set_node_limits(
+        &mut self,
+        l: usize,
+        band_c: (f64, f64),
+        t_sc_upper_c: f64,
+        t_sc_min_c: f64,
+    ) {
         let inf = f64::INFINITY;
         for &(lo, hi) in &self.comfort_rows[l - 1] {
             self.nlp.set_row_bounds(lo, band_c.0, inf);

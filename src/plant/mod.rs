@@ -4,6 +4,7 @@
 
 mod dynamics;
 mod layout;
+mod model;
 mod outputs;
 mod params;
 mod saturation;
@@ -11,6 +12,7 @@ mod simulator;
 
 pub use dynamics::{PlantDynamics, ValveMode};
 pub use layout::PlantLayout;
+pub use model::PlantModel;
 pub use outputs::PlantOutputs;
 pub use params::PlantParams;
 pub use saturation::SmoothSaturation;

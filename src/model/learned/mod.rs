@@ -11,6 +11,7 @@
 //! [`LearnedDiscrete`] (xd_{k+1}) and [`LearnedOutputs`] (T_mix, T_sc, T_sh, P_c, P_h).
 
 mod discrete;
+mod from_building;
 mod outputs;
 mod params;
 mod pattern;
