@@ -4,7 +4,6 @@
 //! for initial guesses (MPC cold start) and tests of the transcription.
 
 use super::LearnedModel;
-use crate::model::SmoothMap;
 use thiserror::Error;
 
 /// Why a simulation could not run.
@@ -111,65 +110,33 @@ impl LearnedModel {
             return Err(SimulationError::Step { dt_s, substeps });
         }
 
-        let rhs = self.rhs();
-        let discrete = self.discrete();
-        let mut traj = LearnedTrajectory {
-            xc: vec![xc0.to_vec()],
-            xd: vec![xd0.to_vec()],
-        };
-        // Discrete map: z = [xc, xd, u, p]; rhs: z = [xc, xd_k, xd_k+1, u, p], c = [d, τ].
-        let mut zd = vec![0.0; discrete.n_in()];
-        let mut zr = vec![0.0; rhs.n_in()];
-        let mut cr = vec![0.0; nd + 1];
-        let mut xd_next = vec![0.0; nxd];
-        let mut stages = vec![vec![0.0; n]; 4];
-        let mut x_stage = vec![0.0; n];
-        let h = dt_s / substeps as f64;
-        for k in 0..k_samples {
-            let (u, d) = (inputs[k].as_ref(), disturbances[k].as_ref());
-            let xc = traj.xc[k].clone();
-            let xd = &traj.xd[k];
-            zd[..n].copy_from_slice(&xc);
-            zd[n..n + nxd].copy_from_slice(xd);
-            zd[n + nxd..n + nxd + nu].copy_from_slice(u);
-            zd[n + nxd + nu..].copy_from_slice(p);
-            discrete.eval(&zd, d, &mut xd_next);
-
-            zr[n..n + nxd].copy_from_slice(xd);
-            zr[n + nxd..n + 2 * nxd].copy_from_slice(&xd_next);
-            zr[n + 2 * nxd..n + 2 * nxd + nu].copy_from_slice(u);
-            zr[n + 2 * nxd + nu..].copy_from_slice(p);
-            cr[..nd].copy_from_slice(d);
-            let mut x = xc;
-            for s in 0..substeps {
-                let t0 = s as f64 * h;
-                for (stage, (dt_frac, weight)) in [(0.0, 0.0), (0.5, 0.5), (0.5, 0.5), (1.0, 1.0)]
-                    .iter()
-                    .enumerate()
-                {
-                    for i in 0..n {
-                        let prev = if stage == 0 {
-                            0.0
-                        } else {
-                            stages[stage - 1][i]
-                        };
-                        x_stage[i] = x[i] + weight * h * prev;
-                    }
-                    zr[..n].copy_from_slice(&x_stage);
-                    cr[nd] = (t0 + dt_frac * h) / dt_s;
-                    rhs.eval(&zr, &cr, &mut stages[stage]);
-                }
-                for i in 0..n {
-                    x[i] += h / 6.0
-                        * (stages[0][i] + 2.0 * stages[1][i] + 2.0 * stages[2][i] + stages[3][i]);
-                }
-            }
-            if x.iter().chain(&xd_next).any(|v| !v.is_finite()) {
-                return Err(SimulationError::NonFinite { sample: k });
-            }
-            traj.xc.push(x);
-            traj.xd.push(xd_next.clone());
+        // The one forward integrator of the transcription, on this model's own maps.
+        let inputs: Vec<Vec<f64>> = inputs.iter().map(|u| u.as_ref().to_vec()).collect();
+        let dist: Vec<Vec<f64>> = disturbances
+            .iter()
+            .take(k_samples)
+            .map(|d| d.as_ref().to_vec())
+            .collect();
+        let t = crate::transcription::simulate(
+            self,
+            xc0,
+            xd0,
+            &inputs,
+            p,
+            &dist,
+            dt_s,
+            &[1.0],
+            substeps,
+        );
+        if let Some(sample) = (0..k_samples).find(|&k| {
+            t.xc[k + 1]
+                .iter()
+                .chain(&t.xd[k + 1])
+                .any(|v| !v.is_finite())
+        }) {
+            return Err(SimulationError::NonFinite { sample });
         }
+        let traj = LearnedTrajectory { xc: t.xc, xd: t.xd };
         Ok(traj)
     }
 }
