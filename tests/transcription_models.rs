@@ -18,6 +18,7 @@ fn spec(intervals: usize, degree: usize, free: Freedom, noise: bool) -> OcpSpec 
         intervals,
         dt_s: 300.0,
         degree,
+        elements_per_sample: 1,
         initial_state: free,
         inputs: Freedom::Fixed,
         parameters: free,
@@ -66,19 +67,19 @@ fn operating_plant(u: &[f64]) -> Simulator {
     sim
 }
 
-#[test]
-fn plant_collocation_reproduces_the_rk4_simulator() {
+/// Worst zone-temperature difference between the collocated plant and the RK4 simulator
+/// over 12 samples with setpoint steps, for a degree and elements per sample.
+fn plant_collocation_error(degree: usize, elements: usize, rk4_step_s: f64) -> f64 {
     let b = Building::office5();
     let params = PlantParams::from_building(&b).unwrap();
     let model = PlantModel::new(params.clone());
-    let u = vec![13.0, 23.0, 12.0, 23.5, 12.0, 22.5];
-    let mut sim = operating_plant(&u);
+    let mut sim = operating_plant(&[13.0, 23.0, 12.0, 23.5, 12.0, 22.5]);
     let x0 = sim.state().to_vec();
     let d = plant_disturbance(5);
     let k_n = 12;
-    let mut nlp = OcpBuilder::new(&model, spec(k_n, 4, Freedom::Fixed, false))
-        .unwrap()
-        .build();
+    let mut s = spec(k_n, degree, Freedom::Fixed, false);
+    s.elements_per_sample = elements;
+    let mut nlp = OcpBuilder::new(&model, s).unwrap().build();
     let mut dvec = vec![d.t_amb_c];
     dvec.extend(&d.i_facade_w_per_m2);
     dvec.extend(&d.q_occ_w);
@@ -89,23 +90,52 @@ fn plant_collocation_reproduces_the_rk4_simulator() {
     for (s, &v) in nlp.xc_node(0).to_vec().iter().zip(&x0) {
         nlp.set_value(*s, v);
     }
+    // Setpoint steps at samples 0 and 6 excite the fast valve and PI dynamics and drive
+    // valves into and out of saturation.
+    let u_at = |k: usize| -> Vec<f64> {
+        if k < 6 {
+            vec![15.0, 25.0, 12.0, 24.5, 12.0, 22.5]
+        } else {
+            vec![12.0, 12.0, 23.0, 12.0, 24.0, 25.0]
+        }
+    };
     for k in 0..k_n {
-        for (s, &v) in nlp.input(k).to_vec().iter().zip(&u) {
+        for (s, &v) in nlp.input(k).to_vec().iter().zip(&u_at(k)) {
             nlp.set_value(*s, v);
         }
     }
     nlp.set_guess_from_nodes(&vec![x0.clone(); k_n + 1], &vec![vec![]; k_n + 1]);
     let x = simulate_by_collocation(&mut nlp);
+    // The reference: the simulator's RK4 at a step fine enough to be exact here.
+    sim.set_rk4_step_s(rk4_step_s).unwrap();
     let mut worst: f64 = 0.0;
     for k in 1..=k_n {
-        sim.advance(&u, &|_t: f64| d.clone()).unwrap();
+        sim.advance(&u_at(k - 1), &|_t: f64| d.clone()).unwrap();
         let coll = nlp.values(nlp.xc_node(k), &x);
         for i in 0..5 {
             worst = worst.max((coll[i] - sim.state()[i]).abs());
         }
     }
-    println!("plant: worst zone difference collocation vs RK4 over 12 samples = {worst:.2e} K");
-    assert!(worst < 1e-4, "worst zone temperature difference {worst} K");
+    worst
+}
+
+#[test]
+fn plant_collocation_reproduces_the_rk4_simulator() {
+    for (d, s) in [(4, 1), (4, 2), (3, 5), (4, 5)] {
+        for h in [15.0, 1.0] {
+            let e = plant_collocation_error(d, s, h);
+            println!("plant: degree {d}, {s} element(s)/sample vs RK4 at {h} s: {e:.2e} K");
+        }
+    }
+    // The closed coil loop has a pole near 16 s (valve lag 60 s over a loop gain of about
+    // 3.7): one degree-4 polynomial per 300 s sample is accurate to about 2e-2 K through
+    // setpoint steps, and 30 s elements reproduce the trajectory to 1e-5 K. The simulator's
+    // own 15 s RK4 is off by about 1.4e-4 K here, so the reference is RK4 at 1 s.
+    let fine = plant_collocation_error(4, 10, 1.0);
+    assert!(fine < 1e-4, "worst zone temperature difference {fine} K");
+    let coarse = plant_collocation_error(4, 1, 1.0);
+    let mid = plant_collocation_error(4, 3, 1.0);
+    assert!(coarse < 0.05 && mid < coarse / 10.0 && fine < mid / 10.0, "{coarse} {mid} {fine}");
 }
 
 fn office5_learned(form: MapForm, hold: SupplyHold) -> LearnedModel {

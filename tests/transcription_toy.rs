@@ -250,6 +250,7 @@ pub fn full_spec() -> OcpSpec {
         intervals: 4,
         dt_s: 300.0,
         degree: 3,
+        elements_per_sample: 1,
         initial_state: Freedom::Free,
         inputs: Freedom::Free,
         parameters: Freedom::Free,

@@ -204,8 +204,7 @@ impl EconomicMpc {
     fn cold_guess(&mut self, input: &MpcInput<'_>) {
         let n_h = self.settings.horizon;
         let inputs = vec![input.u_prev.to_vec(); n_h];
-        let radau = crate::collocation::Radau::new(self.settings.degree)
-            .expect("degree was validated when the problem was built");
+        let taus = self.problem.nlp.point_taus();
         let traj = simulate(
             self.model.as_ref(),
             input.xc,
@@ -214,7 +213,7 @@ impl EconomicMpc {
             input.params,
             &input.forecast.disturbances,
             self.settings.dt_s,
-            &radau.tau[1..],
+            &taus,
             4,
         );
         let p = &mut self.problem;

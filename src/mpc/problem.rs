@@ -38,6 +38,7 @@ impl MpcProblem {
             intervals: settings.horizon,
             dt_s: settings.dt_s,
             degree: settings.degree,
+            elements_per_sample: settings.elements_per_sample,
             initial_state: Freedom::Fixed,
             inputs: Freedom::Free,
             parameters: Freedom::Fixed,

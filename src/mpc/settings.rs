@@ -11,6 +11,8 @@ pub struct MpcSettings {
     pub horizon: usize,
     /// Radau collocation degree d.
     pub degree: usize,
+    /// Collocation elements per sample (more follow fast plant dynamics; see `OcpSpec`).
+    pub elements_per_sample: usize,
     /// Sample time Δt in seconds.
     pub dt_s: f64,
     /// Input-move weight R in kWh/K², the same on every input.
@@ -40,6 +42,7 @@ impl Default for MpcSettings {
         Self {
             horizon: 48,
             degree: 4,
+            elements_per_sample: 1,
             dt_s: 300.0,
             r_kwh_per_k2: 0.05,
             rho_kwh_per_k: 20.0,
@@ -68,6 +71,11 @@ impl MpcSettings {
     /// Sets the collocation degree d.
     pub fn degree(mut self, d: usize) -> Self {
         self.degree = d;
+        self
+    }
+    /// Sets the collocation elements per sample.
+    pub fn elements_per_sample(mut self, s: usize) -> Self {
+        self.elements_per_sample = s;
         self
     }
     /// Sets the input-move weight R.

@@ -67,6 +67,7 @@ struct Slices {
 /// A transcribed optimal-control problem; implements `Nlp`.
 pub struct CollocationNlp {
     spec: OcpSpec,
+    radau: crate::collocation::Radau,
     dims: ModelDims,
     maps: Vec<SharedMap>,
     map_jac: Vec<Vec<(usize, usize)>>,
@@ -226,6 +227,7 @@ impl CollocationNlp {
 
         Self {
             spec: b.spec,
+            radau: b.radau,
             dims: b.dims,
             maps: b.maps,
             map_jac,
@@ -365,12 +367,11 @@ impl CollocationNlp {
                 self.set_value_if_var(s, xd[k][i]);
             }
         }
-        let d = self.spec.degree;
+        let taus = self.point_taus();
         for k in 0..self.spec.intervals {
-            for j in 1..=d {
-                let tau = (j as f64) / (d as f64);
+            for (q, &tau) in taus.iter().enumerate() {
                 for i in 0..n_xc {
-                    let v = self.xc_col[(k * d + j - 1) * n_xc + i];
+                    let v = self.xc_col[(k * taus.len() + q) * n_xc + i];
                     self.x0[v] = (1.0 - tau) * xc[k][i] + tau * xc[k + 1][i];
                 }
             }
@@ -380,14 +381,28 @@ impl CollocationNlp {
         }
     }
 
-    /// Starting point from a simulated trajectory (nodes and collocation points).
+    /// Times of the collocation points within a sample, as fractions τ ∈ (0, 1], in the
+    /// order of the variables (element by element); the last is 1.
+    pub fn point_taus(&self) -> Vec<f64> {
+        let n_el = self.spec.elements_per_sample;
+        (0..n_el)
+            .flat_map(|el| {
+                self.radau.tau[1..]
+                    .iter()
+                    .map(move |t| (el as f64 + t) / n_el as f64)
+            })
+            .collect()
+    }
+
+    /// Starting point from a trajectory simulated at `point_taus` (nodes and points).
     pub fn set_guess_from_trajectory(&mut self, t: &super::Trajectory) {
         self.set_guess_from_nodes(&t.xc, &t.xd);
-        let (n_xc, d) = (self.dims.n_xc, self.spec.degree);
+        let n_xc = self.dims.n_xc;
+        let n_pts = self.spec.elements_per_sample * self.spec.degree;
         for (k, pts) in t.points.iter().enumerate().take(self.spec.intervals) {
-            for (j, p) in pts.iter().enumerate().take(d) {
+            for (q, p) in pts.iter().enumerate().take(n_pts) {
                 for (i, &v) in p.iter().enumerate() {
-                    self.x0[self.xc_col[(k * d + j) * n_xc + i]] = v;
+                    self.x0[self.xc_col[(k * n_pts + q) * n_xc + i]] = v;
                 }
             }
         }

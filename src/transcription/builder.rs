@@ -27,6 +27,10 @@ pub struct OcpSpec {
     pub dt_s: f64,
     /// Radau collocation degree d (1-5).
     pub degree: usize,
+    /// Collocation elements per sample interval S (1 = one polynomial per sample). More
+    /// elements follow fast dynamics (the plant's 60 s valve lags and PI loops) within a
+    /// sample while the inputs stay held over the whole sample.
+    pub elements_per_sample: usize,
     /// The states at node 0 (free in the MHE, the measured state in the MPC).
     pub initial_state: Freedom,
     /// The inputs u_0..u_{K−1} (free in the MPC, measured setpoints in the MHE).
@@ -105,6 +109,11 @@ const OUTPUTS: usize = 2;
 impl OcpBuilder {
     /// Lays out the variables and adds the collocation, continuity and discrete-map rows.
     pub fn new(model: &dyn CollocationModel, spec: OcpSpec) -> Result<Self, TranscriptionError> {
+        if spec.elements_per_sample == 0 {
+            return Err(TranscriptionError::Spec(
+                "elements_per_sample must be at least 1".into(),
+            ));
+        }
         if spec.intervals == 0 {
             return Err(TranscriptionError::Spec(
                 "intervals must be at least 1".into(),
@@ -182,7 +191,7 @@ impl OcpBuilder {
             }
         }
         for k in 0..k_n {
-            for i in 0..d * n_xc {
+            for i in 0..spec.elements_per_sample * d * n_xc {
                 let v = b.new_var(Some((k, "col", i)));
                 b.xc_col.push(v);
             }
@@ -247,40 +256,50 @@ impl OcpBuilder {
             let xd_k = self.xd_node(k).to_vec();
             let xd_k1 = self.xd_node(k + 1).to_vec();
             let u_k = self.input(k).to_vec();
-            // Collocation: Σ_r D_jr x_{k,r} − h f(x_{k,j}, …, τ_j) = 0, j = 1..d.
-            for j in 1..=d {
-                let rows: Vec<usize> = (0..n_xc)
-                    .map(|o| self.new_row(0.0, 0.0, Some((k, "col", (j - 1) * n_xc + o))))
-                    .collect();
-                for (o, &row) in rows.iter().enumerate() {
-                    for r in 0..=d {
-                        let coef = self.radau.d[j - 1][r];
-                        if coef != 0.0 {
-                            let src = self.xc_point(k, r)[o];
-                            self.lin.push((row, src, coef));
+            // Collocation on each element s: Σ_r D_jr x_{k,s,r} − h_s f(x_{k,s,j}, …, τ) = 0,
+            // j = 1..d, with h_s = Δt/S and τ = (s + τ_j)/S the time fraction of the sample.
+            let n_el = self.spec.elements_per_sample;
+            let h_el = h / n_el as f64;
+            for el in 0..n_el {
+                for j in 1..=d {
+                    let rows: Vec<usize> = (0..n_xc)
+                        .map(|o| {
+                            let tag = (k, "col", ((el * d) + j - 1) * n_xc + o);
+                            self.new_row(0.0, 0.0, Some(tag))
+                        })
+                        .collect();
+                    for (o, &row) in rows.iter().enumerate() {
+                        for r in 0..=d {
+                            let coef = self.radau.d[j - 1][r];
+                            if coef != 0.0 {
+                                let src = self.element_point(k, el, r)[o];
+                                self.lin.push((row, src, coef));
+                            }
                         }
                     }
+                    let mut z: Vec<Src> = self.element_point(k, el, j);
+                    z.extend(&xd_k);
+                    z.extend(&xd_k1);
+                    z.extend(&u_k);
+                    z.extend(self.p.iter().copied());
+                    debug_assert_eq!(z.len(), n_xc + 2 * n_xd + n_u + n_p);
+                    let targets = rows
+                        .iter()
+                        .enumerate()
+                        .map(|(o, &row)| (o, Target::Row(row), -h_el))
+                        .collect();
+                    let tau = (el as f64 + self.radau.tau[j]) / n_el as f64;
+                    self.elements
+                        .push(Element::new(RHS, z, k, Some(tau), targets));
                 }
-                let mut z: Vec<Src> = self.xc_point(k, j).to_vec();
-                z.extend(&xd_k);
-                z.extend(&xd_k1);
-                z.extend(&u_k);
-                z.extend(self.p.iter().copied());
-                debug_assert_eq!(z.len(), n_xc + 2 * n_xd + n_u + n_p);
-                let targets = rows
-                    .iter()
-                    .enumerate()
-                    .map(|(o, &row)| (o, Target::Row(row), -h))
-                    .collect();
-                self.elements
-                    .push(Element::new(RHS, z, k, Some(self.radau.tau[j]), targets));
             }
-            // Continuity: x_c,{k+1,0} − x_c,{k,d} − w = 0.
+            // Continuity: x_c,{k+1,0} − x_c,{k,S−1,d} − w = 0.
+            let last = self.points_per_sample() - 1;
             for o in 0..n_xc {
                 let row = self.new_row(0.0, 0.0, Some((k, "cont", o)));
                 self.lin.push((row, self.xc_node(k + 1)[o], 1.0));
                 self.lin
-                    .push((row, Src::Var(self.xc_point_var(k, d, o)), -1.0));
+                    .push((row, Src::Var(self.xc_point_var(k, last, o)), -1.0));
                 if self.spec.process_noise {
                     self.lin.push((row, Src::Var(self.noise(k)[o]), -1.0));
                 }
@@ -351,20 +370,33 @@ impl OcpBuilder {
         &self.w[k * n..(k + 1) * n]
     }
 
-    fn xc_point_var(&self, k: usize, j: usize, o: usize) -> usize {
-        let n = self.dims.n_xc;
-        self.xc_col[((k * self.spec.degree) + j - 1) * n + o]
+    /// Collocation points per sample interval, S·d.
+    pub fn points_per_sample(&self) -> usize {
+        self.spec.elements_per_sample * self.spec.degree
     }
 
-    /// Continuous states at point r (0..=d) of interval k; r = 0 is the sample node.
-    pub fn xc_point(&self, k: usize, r: usize) -> Vec<Src> {
-        if r == 0 {
-            self.xc_node(k).to_vec()
-        } else {
-            (0..self.dims.n_xc)
-                .map(|o| Src::Var(self.xc_point_var(k, r, o)))
-                .collect()
+    /// Variable of state o at collocation point q (0..S·d) of interval k.
+    fn xc_point_var(&self, k: usize, q: usize, o: usize) -> usize {
+        let n = self.dims.n_xc;
+        self.xc_col[(k * self.points_per_sample() + q) * n + o]
+    }
+
+    /// Continuous states at point r (0..=d) of element `el` of interval k; r = 0 is the
+    /// element's start: the sample node for the first element, else the previous
+    /// element's last point.
+    fn element_point(&self, k: usize, el: usize, r: usize) -> Vec<Src> {
+        let d = self.spec.degree;
+        match (el, r) {
+            (0, 0) => self.xc_node(k).to_vec(),
+            (_, 0) => self.point_srcs(k, el * d - 1),
+            _ => self.point_srcs(k, el * d + r - 1),
         }
+    }
+
+    fn point_srcs(&self, k: usize, q: usize) -> Vec<Src> {
+        (0..self.dims.n_xc)
+            .map(|o| Src::Var(self.xc_point_var(k, q, o)))
+            .collect()
     }
 
     /// Adds `count` extra variables (slacks, say) with bounds; returns their indices.
@@ -459,8 +491,8 @@ impl OcpBuilder {
             self.set_bounds(s, lower, upper);
         }
         for k in 0..self.spec.intervals {
-            for j in 1..=self.spec.degree {
-                let v = self.xc_point_var(k, j, i);
+            for q in 0..self.points_per_sample() {
+                let v = self.xc_point_var(k, q, i);
                 self.set_bounds(Src::Var(v), lower, upper);
             }
         }
