@@ -135,7 +135,10 @@ fn plant_collocation_reproduces_the_rk4_simulator() {
     assert!(fine < 1e-4, "worst zone temperature difference {fine} K");
     let coarse = plant_collocation_error(4, 1, 1.0);
     let mid = plant_collocation_error(4, 3, 1.0);
-    assert!(coarse < 0.05 && mid < coarse / 10.0 && fine < mid / 10.0, "{coarse} {mid} {fine}");
+    assert!(
+        coarse < 0.05 && mid < coarse / 10.0 && fine < mid / 10.0,
+        "{coarse} {mid} {fine}"
+    );
 }
 
 fn office5_learned(form: MapForm, hold: SupplyHold) -> LearnedModel {

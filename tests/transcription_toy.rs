@@ -315,6 +315,13 @@ fn whole_nlp_derivatives_match_finite_differences() {
     for (seed, spec) in [
         (1, full_spec()),
         (
+            4,
+            OcpSpec {
+                elements_per_sample: 2,
+                ..full_spec()
+            },
+        ),
+        (
             2,
             OcpSpec {
                 initial_state: Freedom::Fixed,
