@@ -112,8 +112,8 @@ fn plant_collocation_error(degree: usize, elements: usize, rk4_step_s: f64) -> f
     for k in 1..=k_n {
         sim.advance(&u_at(k - 1), &|_t: f64| d.clone()).unwrap();
         let coll = nlp.values(nlp.xc_node(k), &x);
-        for i in 0..5 {
-            worst = worst.max((coll[i] - sim.state()[i]).abs());
+        for (c, s) in coll.iter().zip(sim.state()).take(5) {
+            worst = worst.max((c - s).abs());
         }
     }
     worst
@@ -193,8 +193,8 @@ fn learned_collocation_reproduces_its_forward_simulation() {
         let mut nlp = OcpBuilder::new(&model, spec(k_n, 4, Freedom::Fixed, false))
             .unwrap()
             .build();
-        for k in 0..=k_n {
-            nlp.set_disturbance(k, &dist[k]);
+        for (k, d) in dist.iter().enumerate() {
+            nlp.set_disturbance(k, d);
         }
         for (s, &v) in nlp.xc_node(0).to_vec().iter().zip(&xc0) {
             nlp.set_value(*s, v);

@@ -358,21 +358,19 @@ impl CollocationNlp {
     pub fn set_guess_from_nodes(&mut self, xc: &[Vec<f64>], xd: &[Vec<f64>]) {
         let (n_xc, n_xd) = (self.dims.n_xc, self.dims.n_xd);
         for k in 0..=self.spec.intervals {
-            for i in 0..n_xc {
-                let s = self.xc_node[k * n_xc + i];
-                self.set_value_if_var(s, xc[k][i]);
+            for (i, &v) in xc[k].iter().enumerate().take(n_xc) {
+                self.set_value_if_var(self.xc_node[k * n_xc + i], v);
             }
-            for i in 0..n_xd {
-                let s = self.xd_node[k * n_xd + i];
-                self.set_value_if_var(s, xd[k][i]);
+            for (i, &v) in xd[k].iter().enumerate().take(n_xd) {
+                self.set_value_if_var(self.xd_node[k * n_xd + i], v);
             }
         }
         let taus = self.point_taus();
         for k in 0..self.spec.intervals {
             for (q, &tau) in taus.iter().enumerate() {
-                for i in 0..n_xc {
-                    let v = self.xc_col[(k * taus.len() + q) * n_xc + i];
-                    self.x0[v] = (1.0 - tau) * xc[k][i] + tau * xc[k + 1][i];
+                let base = (k * taus.len() + q) * n_xc;
+                for (i, (a, b)) in xc[k].iter().zip(&xc[k + 1]).enumerate().take(n_xc) {
+                    self.x0[self.xc_col[base + i]] = (1.0 - tau) * a + tau * b;
                 }
             }
         }
