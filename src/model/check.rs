@@ -109,14 +109,16 @@ pub fn check_smooth_map(map: &dyn SmoothMap, z: &[f64], c: &[f64], lambda: &[f64
         hess0[r * n_in + cc] += v;
     }
 
-    // Dense FD Jacobian (of eval) and FD Hessian (of the analytic λᵀJ), column by column.
+    // Dense FD Jacobian (of eval) and FD Hessian (of the analytic λᵀJ), column by column:
+    // central differences with one Richardson step, (4·D(h/2) − D(h))/3, so neither the
+    // O(h²) truncation on steep maps (the plant's β = 20 saturation) nor the rounding of
+    // small steps on large outputs hides an error.
     let mut fd_jac = vec![0.0; n_out * n_in];
     let mut fd_hess = vec![0.0; n_in * n_in];
     let mut zp = z.to_vec();
     let mut yp = vec![0.0; n_out];
     let mut ym = vec![0.0; n_out];
-    for i in 0..n_in {
-        let h = 1e-5 * z[i].abs().max(1.0);
+    let mut central = |i: usize, h: f64, dy: &mut [f64], dl: &mut [f64]| {
         zp[i] = z[i] + h;
         map.eval(&zp, c, &mut yp);
         let jac_plus = dense_jac(&zp);
@@ -125,15 +127,29 @@ pub fn check_smooth_map(map: &dyn SmoothMap, z: &[f64], c: &[f64], lambda: &[f64
         let jac_minus = dense_jac(&zp);
         zp[i] = z[i];
         for o in 0..n_out {
-            fd_jac[o * n_in + i] = (yp[o] - ym[o]) / (2.0 * h);
+            dy[o] = (yp[o] - ym[o]) / (2.0 * h);
         }
-        // Column i of the Hessian: d/dz_i of Σ_o λ_o ∂y_o/∂z_r, for rows r ≥ i.
-        for r in i..n_in {
-            fd_hess[r * n_in + i] = lambda
+        // d/dz_i of Σ_o λ_o ∂y_o/∂z_r, for every r.
+        for (r, v) in dl.iter_mut().enumerate() {
+            *v = lambda
                 .iter()
                 .enumerate()
-                .map(|(o, l)| l * (jac_plus[o * n_in + r] - jac_minus[o * n_in + r]) / (2.0 * h))
-                .sum();
+                .map(|(o, l)| l * (jac_plus[o * n_in + r] - jac_minus[o * n_in + r]))
+                .sum::<f64>()
+                / (2.0 * h);
+        }
+    };
+    let (mut dy1, mut dy2) = (vec![0.0; n_out], vec![0.0; n_out]);
+    let (mut dl1, mut dl2) = (vec![0.0; n_in], vec![0.0; n_in]);
+    for i in 0..n_in {
+        let h = 1e-4 * z[i].abs().max(1.0);
+        central(i, h, &mut dy1, &mut dl1);
+        central(i, 0.5 * h, &mut dy2, &mut dl2);
+        for o in 0..n_out {
+            fd_jac[o * n_in + i] = (4.0 * dy2[o] - dy1[o]) / 3.0;
+        }
+        for r in i..n_in {
+            fd_hess[r * n_in + i] = (4.0 * dl2[r] - dl1[r]) / 3.0;
         }
     }
     for o in 0..n_out {
