@@ -185,3 +185,46 @@ fn exmpc_solves_an_occupied_morning_and_warm_starts_faster() {
     assert!(warm.warm && warm.status.is_success());
     assert!(warm.iterations < step.iterations);
 }
+
+#[test]
+fn an_instance_written_read_back_and_solved_gives_the_same_objective() {
+    use lbmpc::mpc::{ModelKind, MpcInstance};
+    let site = Site::office5();
+    let t_k = Calendar::t_s_of_date(6, 5).unwrap() + 14.0 * 3600.0;
+    let (sim, u_prev) = plant_under_rbc(&site, t_k);
+    let settings = MpcSettings::default().horizon(12);
+    let f = site.forecast(t_k, 12);
+    let input = MpcInput {
+        xc: sim.state(),
+        xd: &[],
+        params: &[],
+        u_prev: &u_prev,
+        forecast: &f,
+    };
+    let model = Arc::new(PlantModel::new(site.params.clone()));
+    let mut mpc = EconomicMpc::new(model, settings.clone()).unwrap();
+    let step = mpc.step(&input).unwrap();
+    assert!(step.status.is_success(), "{:?}", step.status);
+    let inst = MpcInstance::new(
+        &site.building,
+        ModelKind::Plant,
+        &settings,
+        t_k,
+        &input,
+        None,
+        Some(&step),
+    );
+    let path = std::env::temp_dir().join(format!("lbmpc-instance-{}.json", std::process::id()));
+    inst.write(&path).unwrap();
+    let back = MpcInstance::read(&path).unwrap();
+    std::fs::remove_file(&path).ok();
+    assert_eq!(back, inst);
+    let again = back.solve(false).unwrap();
+    let rel = (again.objective - step.objective).abs() / step.objective.abs();
+    assert!(rel < 1e-9, "objective {} vs {} (rel {rel:e})", again.objective, step.objective);
+
+    // A damaged file is an error naming the line, not a panic.
+    let text = serde_json::to_string_pretty(&inst).unwrap().replace("\"u_prev\"", "\"u_prevv\"");
+    let err = MpcInstance::from_json(&text, "damaged.json").unwrap_err().to_string();
+    assert!(err.contains("damaged.json") && err.contains("line"), "{err}");
+}

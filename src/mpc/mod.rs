@@ -2,12 +2,17 @@
 //! the learned model and its estimated state (LBMPC) and with the plant model and the true
 //! state (EXMPC).
 
+mod instance;
 mod problem;
 mod settings;
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+pub use instance::{
+    InstanceError, InstanceInput, InstanceSolution, ModelKind, MpcInstance, WarmStartData,
+    MPC_INSTANCE_SCHEMA,
+};
 pub use problem::{MpcProblem, J_PER_KWH};
 pub use settings::MpcSettings;
 
@@ -16,7 +21,7 @@ use crate::nlp::{self, SolveControl, SolveStatus, StartPoint, WarmStart};
 use crate::transcription::{simulate, TranscriptionError};
 
 /// What the MPC knows about the next N samples.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MpcForecast {
     /// The model's disturbance vector at nodes 0..=N.
     pub disturbances: Vec<Vec<f64>>,
@@ -76,6 +81,8 @@ pub struct MpcStep {
     pub plan: Vec<Vec<f64>>,
     /// Predicted zone temperatures at nodes 1..=N.
     pub predicted_zones_c: Vec<Vec<f64>>,
+    /// The solver's error when it could not run at all (a bad problem, a panic).
+    pub error: Option<String>,
 }
 
 /// Errors that stop an MPC from being built or stepped (not solver failures: those are
@@ -111,6 +118,8 @@ pub struct EconomicMpc {
     settings: MpcSettings,
     problem: MpcProblem,
     warm: Option<WarmStart>,
+    /// True when `warm` is a start to use as it is rather than a solution to shift.
+    unshifted: bool,
     plan: Vec<Vec<f64>>,
     plan_age: usize,
 }
@@ -125,6 +134,7 @@ impl EconomicMpc {
             settings,
             problem,
             warm: None,
+            unshifted: false,
             plan: Vec::new(),
             plan_age: 0,
         })
@@ -143,6 +153,25 @@ impl EconomicMpc {
     /// Mutable access to the problem, e.g. to narrow input bounds (a trust region).
     pub fn problem_mut(&mut self) -> &mut MpcProblem {
         &mut self.problem
+    }
+
+    /// The warm start the next step will begin from (already shifted to it), if any.
+    pub fn next_warm_start(&self) -> Option<WarmStart> {
+        let w = self.warm.as_ref()?;
+        let nlp = &self.problem.nlp;
+        Some(WarmStart {
+            x: nlp.shift_vars(&w.x),
+            lambda: nlp.shift_rows(&w.lambda),
+            z_lower: nlp.shift_vars(&w.z_lower),
+            z_upper: nlp.shift_vars(&w.z_upper),
+        })
+    }
+
+    /// Replaces the stored solution the next warm start is shifted from. The given start is
+    /// used as it is by the next step (it is not shifted again).
+    pub fn set_warm_start(&mut self, start: Option<WarmStart>) {
+        self.warm = start;
+        self.unshifted = self.warm.is_some();
     }
 
     /// Forgets the warm start and the fallback plan.
@@ -244,18 +273,10 @@ impl EconomicMpc {
         let started = Instant::now();
         self.load(input)?;
         let warm = self.settings.warm_start && self.warm.is_some();
-        let mut options = self.settings.ipopt.clone();
+        let options = self.settings.ipopt.clone();
         let start = match (&self.warm, warm) {
-            (Some(w), true) => {
-                let nlp = &self.problem.nlp;
-                options = options.mu_init(self.settings.warm_mu_init);
-                StartPoint::Warm(WarmStart {
-                    x: nlp.shift_vars(&w.x),
-                    lambda: nlp.shift_rows(&w.lambda),
-                    z_lower: nlp.shift_vars(&w.z_lower),
-                    z_upper: nlp.shift_vars(&w.z_upper),
-                })
-            }
+            (Some(w), true) if self.unshifted => StartPoint::Warm(w.clone()),
+            (Some(_), true) => StartPoint::Warm(self.next_warm_start().expect("warm is set")),
             _ => {
                 self.cold_guess(input);
                 StartPoint::Cold
@@ -268,6 +289,7 @@ impl EconomicMpc {
         let result = nlp::solve(&mut self.problem.nlp, &options, &start, control);
         let n_h = self.settings.horizon;
         let n = self.problem.n_zones;
+        let error = result.as_ref().err().map(|e| e.to_string());
         let (status, code, iterations, objective, x) = match result {
             Ok(sol) => {
                 let ok = sol.status.is_success();
@@ -279,11 +301,11 @@ impl EconomicMpc {
                     sol.x.clone(),
                 );
                 self.warm = ok.then(|| sol.warm_start());
+                self.unshifted = false;
                 out
             }
-            Err(e) => {
+            Err(_) => {
                 self.warm = None;
-                let _ = e;
                 (
                     SolveStatus::InternalError,
                     i32::MIN,
@@ -327,6 +349,7 @@ impl EconomicMpc {
             warm,
             plan,
             predicted_zones_c: predicted,
+            error,
         })
     }
 }

@@ -5,7 +5,7 @@ use std::time::Duration;
 use crate::nlp::IpoptOptions;
 
 /// Settings of the economic MPC. Defaults are DESIGN.md §8's.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MpcSettings {
     /// Horizon N in samples (48 = 4 h at 5 min).
     pub horizon: usize,
@@ -27,10 +27,9 @@ pub struct MpcSettings {
     pub t_sc_min_c: f64,
     /// Upper bound on the reheat supply temperatures T_sh,i in °C.
     pub t_sh_max_c: f64,
-    /// Start each solve from the shifted previous solution (primal and multipliers).
+    /// Start each solve from the shifted previous solution (primal and multipliers), with
+    /// the small pushes and `mu_init` of the Ipopt options' `WarmStartOptions`.
     pub warm_start: bool,
-    /// Barrier parameter for warm starts (small: the shifted point is near-optimal).
-    pub warm_mu_init: f64,
     /// Wall-clock limit of one solve; a solve past it counts as failed.
     pub deadline: Option<Duration>,
     /// Ipopt options for every solve.
@@ -51,7 +50,6 @@ impl Default for MpcSettings {
             t_sc_min_c: 10.0,
             t_sh_max_c: 45.0,
             warm_start: true,
-            warm_mu_init: 1e-6,
             deadline: None,
             ipopt: IpoptOptions::new().tol(1e-6).max_iter(500),
         }

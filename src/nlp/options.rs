@@ -18,8 +18,10 @@ pub const IPOPT_DEFAULT_BOUND_INF: f64 = 1e19;
 /// Ipopt 3.11 fail with code -100.
 pub const SOLVER_OWNED_OPTIONS: &[&str] = &["warm_start_init_point"];
 
-/// The value of one Ipopt option; Ipopt distinguishes the three kinds strictly.
-#[derive(Debug, Clone, PartialEq)]
+/// The value of one Ipopt option; Ipopt distinguishes the three kinds strictly (and so does
+/// the JSON form, e.g. `{"num": 1e-6}`, `{"int": 500}`, `{"str": "yes"}`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum OptionValue {
     /// A string option (`AddIpoptStrOption`).
     Str(String),
@@ -136,7 +138,7 @@ impl HessianApproximation {
 /// optimum; a warm start wants small pushes and a small initial barrier parameter. These
 /// are applied only to solves started from a [`WarmStart`](super::WarmStart), after the
 /// pass-through options, so they win over a cold-start `mu_init`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WarmStartOptions {
     /// `warm_start_bound_push` and `warm_start_slack_bound_push`.
     pub bound_push: f64,
@@ -170,10 +172,12 @@ pub struct OutputFile {
 }
 
 /// Ipopt options for one solver: an ordered list of (name, value) plus warm-start settings.
-#[derive(Debug, Clone, PartialEq)]
+/// Serialised (for problem instances) without the debugging output file.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct IpoptOptions {
     entries: Vec<(String, OptionValue)>,
     warm_start: WarmStartOptions,
+    #[serde(skip)]
     output_file: Option<OutputFile>,
 }
 

@@ -1,0 +1,156 @@
+//! Solves one MPC problem instance written by a run (`--dump-instances`) or by hand.
+//!
+//! cargo run --release --example solve_instance -- FILE.json [--repeat R] [--warm]
+//!     [--check-derivatives]
+//!
+//! Prints the objective, status, iterations and the median wall time over R solves; with
+//! `--warm` it starts from the instance's recorded warm start (if any); with
+//! `--check-derivatives` it also checks the NLP's derivatives at the starting point with our
+//! finite differences and with Ipopt's derivative checker, and prints the error counts.
+
+use std::process::ExitCode;
+
+use lbmpc::mpc::MpcInstance;
+use lbmpc::nlp::{
+    check_derivatives, ipopt_derivative_test, DerivativeTestOrder, FdSettings,
+    IpoptDerivativeTest, Nlp,
+};
+
+struct Args {
+    file: String,
+    repeat: usize,
+    warm: bool,
+    check: bool,
+}
+
+fn parse() -> Result<Args, String> {
+    let mut it = std::env::args().skip(1);
+    let mut a = Args {
+        file: String::new(),
+        repeat: 1,
+        warm: false,
+        check: false,
+    };
+    while let Some(arg) = it.next() {
+        match arg.as_str() {
+            "--repeat" => {
+                let v = it.next().ok_or("--repeat needs a number")?;
+                a.repeat = v
+                    .parse()
+                    .ok()
+                    .filter(|&r: &usize| r > 0)
+                    .ok_or(format!("--repeat: `{v}` is not a positive integer"))?;
+            }
+            "--warm" => a.warm = true,
+            "--check-derivatives" => a.check = true,
+            "-h" | "--help" => return Err(String::new()),
+            s if s.starts_with('-') => return Err(format!("unknown option `{s}`")),
+            s if a.file.is_empty() => a.file = s.to_string(),
+            s => return Err(format!("unexpected argument `{s}`")),
+        }
+    }
+    if a.file.is_empty() {
+        return Err("missing the instance file".into());
+    }
+    Ok(a)
+}
+
+fn main() -> ExitCode {
+    let args = match parse() {
+        Ok(a) => a,
+        Err(e) => {
+            if !e.is_empty() {
+                eprintln!("error: {e}");
+            }
+            eprintln!(
+                "usage: solve_instance FILE.json [--repeat R] [--warm] [--check-derivatives]"
+            );
+            return ExitCode::from(2);
+        }
+    };
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
+    let inst = MpcInstance::read(&args.file)?;
+    let mut times = Vec::with_capacity(args.repeat);
+    let mut last = None;
+    for _ in 0..args.repeat {
+        let step = inst.solve(args.warm)?;
+        times.push(step.wall_time.as_secs_f64() * 1e3);
+        last = Some(step);
+    }
+    let step = last.expect("at least one solve");
+    times.sort_by(f64::total_cmp);
+    let (jr, jc, jnnz) = {
+        let mpc = inst.build_mpc()?;
+        mpc.problem().nlp.jacobian_shape()
+    };
+    println!("instance      {}", args.file);
+    println!("model         {:?}", inst.model_name());
+    println!("NLP           {jc} variables, {jr} constraints, {jnnz} Jacobian nonzeros");
+    println!("status        {:?} (Ipopt code {})", step.status, step.ipopt_code);
+    println!("objective     {:.9}", step.objective);
+    println!("iterations    {}", step.iterations);
+    println!(
+        "wall time     median {:.1} ms over {} solve(s){}",
+        times[times.len() / 2],
+        times.len(),
+        if step.warm { ", warm" } else { ", cold" }
+    );
+    if let Some(s) = &inst.solution {
+        println!(
+            "recorded      objective {:.9}, {} iterations, {}",
+            s.objective, s.iterations, s.status
+        );
+    }
+    if args.check {
+        let mut mpc = inst.build_mpc()?;
+        mpc.load(&inst.mpc_input())?;
+        let nlp = &mut mpc.problem_mut().nlp;
+        let x = nlp.initial_point();
+        let m = nlp.dims().n_cons;
+        let lambda: Vec<f64> = (0..m).map(|i| ((i % 7) as f64 - 3.0) * 0.5).collect();
+        let fd = check_derivatives(nlp, &x, 1.0, &lambda, &FdSettings::default())?;
+        println!("FD check      {}", fd.to_string().replace('\n', "\n              "));
+        let first = ipopt_derivative_test(
+            nlp,
+            &x,
+            &inst.settings.ipopt,
+            &IpoptDerivativeTest {
+                order: DerivativeTestOrder::FirstOrder,
+                ..IpoptDerivativeTest::default()
+            },
+        )?;
+        println!("Ipopt check   first order: {} error(s)", first.errors);
+        // Ipopt's second-order checker is quadratic in the size (minutes at a few thousand
+        // variables), so it runs on the same instance cut to a horizon of 2 samples.
+        let mut short = inst.clone();
+        short.truncate_horizon(2);
+        let mut mpc2 = short.build_mpc()?;
+        mpc2.load(&short.mpc_input())?;
+        let nlp2 = &mut mpc2.problem_mut().nlp;
+        let x2 = nlp2.initial_point();
+        let second = ipopt_derivative_test(
+            nlp2,
+            &x2,
+            &short.settings.ipopt,
+            &IpoptDerivativeTest::default(),
+        )?;
+        println!(
+            "Ipopt check   second order (horizon 2, {} variables): {} error(s)",
+            x2.len(),
+            second.errors
+        );
+        for line in first.flagged.iter().chain(&second.flagged).take(10) {
+            println!("              {line}");
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,314 @@
+//! Self-contained MPC problem instances as JSON: everything that defines the NLP, and after
+//! a solve its solution, so that any solve of a run can be replayed, benchmarked and its
+//! derivatives checked (`examples/solve_instance.rs`). Schema: `docs/instances.md`.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use super::{EconomicMpc, MpcError, MpcForecast, MpcInput, MpcSettings, MpcStep};
+use crate::building::{Building, BuildingError};
+use crate::model::learned::LearnedModelError;
+use crate::model::{HvacModel, LearnedModel, LearnedModelSpec};
+use crate::nlp::WarmStart;
+use crate::plant::{PlantModel, PlantParams};
+use crate::Provenance;
+
+/// Version tag of the instance schema; bumped on any incompatible change.
+pub const MPC_INSTANCE_SCHEMA: &str = "lbmpc.mpc-instance/1";
+
+/// Which model the MPC optimises over.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum ModelKind {
+    /// The plant's own equations (EXMPC), built from the instance's building.
+    Plant,
+    /// The learned RC-plus-MLP model (LBMPC) with this structure.
+    Learned {
+        /// Structure of the learned model.
+        spec: LearnedModelSpec,
+    },
+}
+
+/// The state and data of the solve (the `MpcInput` of the step, owned).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InstanceInput {
+    /// Time of the sample t_k, s since 1 January 00:00 (informational).
+    pub t_s: f64,
+    /// Continuous states at t_k.
+    pub xc: Vec<f64>,
+    /// Discrete states at t_k.
+    pub xd: Vec<f64>,
+    /// Model parameters (empty for the plant model).
+    pub params: Vec<f64>,
+    /// Previous input u_{k−1}.
+    pub u_prev: Vec<f64>,
+    /// Forecast at nodes 0..=N.
+    pub forecast: MpcForecast,
+}
+
+/// What a solve of the instance gave.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InstanceSolution {
+    /// Objective (kWh-equivalent).
+    pub objective: f64,
+    /// The first input u_k.
+    pub u: Option<Vec<f64>>,
+    /// Planned inputs over the horizon.
+    pub plan: Vec<Vec<f64>>,
+    /// Ipopt status, as `Debug` text of `SolveStatus`.
+    pub status: String,
+    /// Raw Ipopt code.
+    pub ipopt_code: i32,
+    /// Ipopt iterations.
+    pub iterations: usize,
+    /// Wall time of the step, ms.
+    pub wall_time_ms: f64,
+    /// Whether it was warm-started.
+    pub warm: bool,
+}
+
+impl From<&MpcStep> for InstanceSolution {
+    fn from(s: &MpcStep) -> Self {
+        Self {
+            objective: s.objective,
+            u: s.u.clone(),
+            plan: s.plan.clone(),
+            status: format!("{:?}", s.status),
+            ipopt_code: s.ipopt_code,
+            iterations: s.iterations,
+            wall_time_ms: s.wall_time.as_secs_f64() * 1e3,
+            warm: s.warm,
+        }
+    }
+}
+
+/// One MPC problem instance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MpcInstance {
+    /// Always `MPC_INSTANCE_SCHEMA`.
+    pub schema: String,
+    /// What wrote it.
+    pub provenance: Provenance,
+    /// The building (zones, adjacency, construction constants of the plant).
+    pub building: Building,
+    /// The model.
+    pub model: ModelKind,
+    /// Horizon, degree, weights, bounds and Ipopt options.
+    pub settings: MpcSettings,
+    /// State, parameters, previous input and forecast.
+    pub input: InstanceInput,
+    /// The warm start the solve began from (already shifted), if it was warm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_start: Option<WarmStartData>,
+    /// The solve's result, when the instance was written after a solve.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solution: Option<InstanceSolution>,
+}
+
+/// Primal point and multipliers of a warm start (serialisable).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WarmStartData {
+    /// x.
+    pub x: Vec<f64>,
+    /// λ.
+    pub lambda: Vec<f64>,
+    /// z_L.
+    pub z_lower: Vec<f64>,
+    /// z_U.
+    pub z_upper: Vec<f64>,
+}
+
+impl From<&WarmStart> for WarmStartData {
+    fn from(w: &WarmStart) -> Self {
+        Self {
+            x: w.x.clone(),
+            lambda: w.lambda.clone(),
+            z_lower: w.z_lower.clone(),
+            z_upper: w.z_upper.clone(),
+        }
+    }
+}
+
+impl From<&WarmStartData> for WarmStart {
+    fn from(w: &WarmStartData) -> Self {
+        Self {
+            x: w.x.clone(),
+            lambda: w.lambda.clone(),
+            z_lower: w.z_lower.clone(),
+            z_upper: w.z_upper.clone(),
+        }
+    }
+}
+
+/// Why an instance could not be read or rebuilt.
+#[derive(Debug, thiserror::Error)]
+pub enum InstanceError {
+    /// The file could not be read or written.
+    #[error("instance {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The JSON does not match the schema.
+    #[error("instance {path}: line {line}, column {column}: {message}")]
+    Json {
+        /// The file.
+        path: String,
+        /// Line of the error.
+        line: usize,
+        /// Column of the error.
+        column: usize,
+        /// What serde said.
+        message: String,
+    },
+    /// A schema this version cannot read.
+    #[error("instance {path}: schema `{found}`, this build reads `{MPC_INSTANCE_SCHEMA}`")]
+    Schema {
+        /// The file.
+        path: String,
+        /// The schema found.
+        found: String,
+    },
+    /// The building is invalid.
+    #[error(transparent)]
+    Building(#[from] BuildingError),
+    /// The learned model's spec is invalid.
+    #[error(transparent)]
+    Learned(#[from] LearnedModelError),
+    /// The MPC could not be built or loaded (shapes, non-finite values).
+    #[error(transparent)]
+    Mpc(#[from] MpcError),
+}
+
+impl MpcInstance {
+    /// An instance of one MPC step: the data of `input` at time `t_s`, the warm start the
+    /// step began from (if warm) and its result (if solved).
+    pub fn new(
+        building: &Building,
+        model: ModelKind,
+        settings: &MpcSettings,
+        t_s: f64,
+        input: &MpcInput<'_>,
+        warm_start: Option<&WarmStart>,
+        solution: Option<&MpcStep>,
+    ) -> Self {
+        Self {
+            schema: MPC_INSTANCE_SCHEMA.to_string(),
+            provenance: Provenance::current(),
+            building: building.clone(),
+            model,
+            settings: settings.clone(),
+            input: InstanceInput {
+                t_s,
+                xc: input.xc.to_vec(),
+                xd: input.xd.to_vec(),
+                params: input.params.to_vec(),
+                u_prev: input.u_prev.to_vec(),
+                forecast: input.forecast.clone(),
+            },
+            warm_start: warm_start.map(WarmStartData::from),
+            solution: solution.map(InstanceSolution::from),
+        }
+    }
+
+    /// Reads and checks an instance file.
+    pub fn read(path: impl AsRef<Path>) -> Result<Self, InstanceError> {
+        let path = path.as_ref();
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| InstanceError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        Self::from_json(&text, &p)
+    }
+
+    /// Parses an instance; `origin` names it in errors.
+    pub fn from_json(text: &str, origin: &str) -> Result<Self, InstanceError> {
+        let inst: MpcInstance = serde_json::from_str(text).map_err(|e| InstanceError::Json {
+            path: origin.to_string(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        })?;
+        if inst.schema != MPC_INSTANCE_SCHEMA {
+            return Err(InstanceError::Schema {
+                path: origin.to_string(),
+                found: inst.schema,
+            });
+        }
+        inst.building.validate()?;
+        Ok(inst)
+    }
+
+    /// Writes the instance as pretty JSON.
+    pub fn write(&self, path: impl AsRef<Path>) -> Result<(), InstanceError> {
+        let path = path.as_ref();
+        let json = serde_json::to_string_pretty(self).expect("instances serialise");
+        std::fs::write(path, json).map_err(|source| InstanceError::Io {
+            path: path.display().to_string(),
+            source,
+        })
+    }
+
+    /// Cuts the horizon to `n` samples (for checks too slow at full size); drops the warm
+    /// start and the solution, which no longer fit.
+    pub fn truncate_horizon(&mut self, n: usize) {
+        let n = n.clamp(1, self.settings.horizon);
+        self.settings.horizon = n;
+        let f = &mut self.input.forecast;
+        f.disturbances.truncate(n + 1);
+        f.comfort_c.truncate(n + 1);
+        f.t_sc_upper_c.truncate(n + 1);
+        self.warm_start = None;
+        self.solution = None;
+    }
+
+    /// "plant" or "learned".
+    pub fn model_name(&self) -> &'static str {
+        match self.model {
+            ModelKind::Plant => "plant",
+            ModelKind::Learned { .. } => "learned",
+        }
+    }
+
+    /// The model the instance names.
+    pub fn build_model(&self) -> Result<Arc<dyn HvacModel>, InstanceError> {
+        Ok(match &self.model {
+            ModelKind::Plant => Arc::new(PlantModel::new(PlantParams::from_building(
+                &self.building,
+            )?)),
+            ModelKind::Learned { spec } => Arc::new(LearnedModel::new(spec.clone())?),
+        })
+    }
+
+    /// A fresh MPC for the instance (its NLP built once).
+    pub fn build_mpc(&self) -> Result<EconomicMpc, InstanceError> {
+        Ok(EconomicMpc::new(self.build_model()?, self.settings.clone())?)
+    }
+
+    /// The step input of the instance.
+    pub fn mpc_input(&self) -> MpcInput<'_> {
+        MpcInput {
+            xc: &self.input.xc,
+            xd: &self.input.xd,
+            params: &self.input.params,
+            u_prev: &self.input.u_prev,
+            forecast: &self.input.forecast,
+        }
+    }
+
+    /// Solves the instance once with a new MPC, from its warm start if `warm` and it has one.
+    pub fn solve(&self, warm: bool) -> Result<MpcStep, InstanceError> {
+        let mut mpc = self.build_mpc()?;
+        if warm {
+            if let Some(w) = &self.warm_start {
+                mpc.set_warm_start(Some(w.into()));
+            }
+        }
+        Ok(mpc.step(&self.mpc_input())?)
+    }
+}
