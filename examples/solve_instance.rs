@@ -12,8 +12,8 @@ use std::process::ExitCode;
 
 use lbmpc::mpc::MpcInstance;
 use lbmpc::nlp::{
-    check_derivatives, ipopt_derivative_test, DerivativeTestOrder, FdSettings,
-    IpoptDerivativeTest, Nlp,
+    check_derivatives, ipopt_derivative_test, DerivativeTestOrder, FdSettings, IpoptDerivativeTest,
+    Nlp,
 };
 
 struct Args {
@@ -95,7 +95,10 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     println!("instance      {}", args.file);
     println!("model         {:?}", inst.model_name());
     println!("NLP           {jc} variables, {jr} constraints, {jnnz} Jacobian nonzeros");
-    println!("status        {:?} (Ipopt code {})", step.status, step.ipopt_code);
+    println!(
+        "status        {:?} (Ipopt code {})",
+        step.status, step.ipopt_code
+    );
     println!("objective     {:.9}", step.objective);
     println!("iterations    {}", step.iterations);
     println!(
@@ -118,7 +121,10 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         let m = nlp.dims().n_cons;
         let lambda: Vec<f64> = (0..m).map(|i| ((i % 7) as f64 - 3.0) * 0.5).collect();
         let fd = check_derivatives(nlp, &x, 1.0, &lambda, &FdSettings::default())?;
-        println!("FD check      {}", fd.to_string().replace('\n', "\n              "));
+        println!(
+            "FD check      {}",
+            fd.to_string().replace('\n', "\n              ")
+        );
         let first = ipopt_derivative_test(
             nlp,
             &x,

@@ -221,10 +221,22 @@ fn an_instance_written_read_back_and_solved_gives_the_same_objective() {
     assert_eq!(back, inst);
     let again = back.solve(false).unwrap();
     let rel = (again.objective - step.objective).abs() / step.objective.abs();
-    assert!(rel < 1e-9, "objective {} vs {} (rel {rel:e})", again.objective, step.objective);
+    assert!(
+        rel < 1e-9,
+        "objective {} vs {} (rel {rel:e})",
+        again.objective,
+        step.objective
+    );
 
     // A damaged file is an error naming the line, not a panic.
-    let text = serde_json::to_string_pretty(&inst).unwrap().replace("\"u_prev\"", "\"u_prevv\"");
-    let err = MpcInstance::from_json(&text, "damaged.json").unwrap_err().to_string();
-    assert!(err.contains("damaged.json") && err.contains("line"), "{err}");
+    let text = serde_json::to_string_pretty(&inst)
+        .unwrap()
+        .replace("\"u_prev\"", "\"u_prevv\"");
+    let err = MpcInstance::from_json(&text, "damaged.json")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("damaged.json") && err.contains("line"),
+        "{err}"
+    );
 }

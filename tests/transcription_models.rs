@@ -379,3 +379,34 @@ fn plant_nlp_passes_derivative_checks() {
     .unwrap();
     assert_eq!(report.errors, 0, "{:#?}", report.flagged);
 }
+
+#[test]
+fn office5_mpc_transcription_sizes_follow_the_layout() {
+    use lbmpc::mpc::{MpcProblem, MpcSettings};
+    let (n, n_h, d) = (5, 48, 4);
+    let model = office5_learned(MapForm::Bounded, SupplyHold::FirstOrder);
+    let p = MpcProblem::new(&model, &MpcSettings::default()).unwrap();
+    let (rows, cols, jnnz) = p.nlp.jacobian_shape();
+    let (_, hnnz) = p.nlp.hessian_shape();
+    println!("learned MPC N={n_h} d={d}: {cols} variables, {rows} rows, {jnnz} Jacobian nnz, {hnnz} Hessian nnz");
+    // Nodes 1..N (node 0 is data), collocation points, inputs, two slacks per zone and node.
+    assert_eq!(
+        cols,
+        n_h * (n + n + 1) + n_h * d * n + n_h * (n + 1) + n_h * 2 * n
+    );
+    // Collocation, continuity, discrete maps; per node: comfort (2n), T_sc, T_mix, T_sh (2n).
+    assert_eq!(
+        rows,
+        n_h * d * n + n_h * n + n_h * (n + 1) + n_h * (4 * n + 2)
+    );
+    assert!(
+        jnnz < rows * 8,
+        "the Jacobian is sparse: {jnnz} nonzeros for {rows} rows"
+    );
+    let plant = PlantModel::new(PlantParams::from_building(&Building::office5()).unwrap());
+    let p = MpcProblem::new(&plant, &MpcSettings::default()).unwrap();
+    let (rows, cols, jnnz) = p.nlp.jacobian_shape();
+    println!("plant MPC N={n_h} d={d}: {cols} variables, {rows} rows, {jnnz} Jacobian nnz");
+    let nx = 4 * n + 2;
+    assert_eq!(cols, n_h * nx + n_h * d * nx + n_h * (n + 1) + n_h * 2 * n);
+}

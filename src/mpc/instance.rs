@@ -278,16 +278,19 @@ impl MpcInstance {
     /// The model the instance names.
     pub fn build_model(&self) -> Result<Arc<dyn HvacModel>, InstanceError> {
         Ok(match &self.model {
-            ModelKind::Plant => Arc::new(PlantModel::new(PlantParams::from_building(
-                &self.building,
-            )?)),
+            ModelKind::Plant => {
+                Arc::new(PlantModel::new(PlantParams::from_building(&self.building)?))
+            }
             ModelKind::Learned { spec } => Arc::new(LearnedModel::new(spec.clone())?),
         })
     }
 
     /// A fresh MPC for the instance (its NLP built once).
     pub fn build_mpc(&self) -> Result<EconomicMpc, InstanceError> {
-        Ok(EconomicMpc::new(self.build_model()?, self.settings.clone())?)
+        Ok(EconomicMpc::new(
+            self.build_model()?,
+            self.settings.clone(),
+        )?)
     }
 
     /// The step input of the instance.
