@@ -240,3 +240,138 @@ fn an_instance_written_read_back_and_solved_gives_the_same_objective() {
         "{err}"
     );
 }
+
+#[test]
+fn a_failed_solve_falls_back_to_the_shifted_plan_then_reports_no_plan() {
+    let site = Site::office5();
+    let t_k = Calendar::t_s_of_date(6, 5).unwrap() + 10.0 * 3600.0;
+    let (mut sim, u_prev) = plant_under_rbc(&site, t_k);
+    let model = Arc::new(PlantModel::new(site.params.clone()));
+    let mut mpc = EconomicMpc::new(model, MpcSettings::default().horizon(4)).unwrap();
+    let f = site.forecast(t_k, 4);
+    let input = MpcInput {
+        xc: sim.state(),
+        xd: &[],
+        params: &[],
+        u_prev: &u_prev,
+        forecast: &f,
+    };
+    let ok = mpc.step(&input).unwrap();
+    assert_eq!(ok.source, InputSource::Optimal);
+    // Force failures: one iteration is never enough (and never warm).
+    let mut failing = mpc.settings().clone();
+    failing.ipopt = failing.ipopt.max_iter(1);
+    failing.warm_start = false;
+    mpc.set_settings(failing);
+    let mut u = ok.u.clone().unwrap();
+    let mut sources = Vec::new();
+    for k in 1..=4 {
+        sim.advance(&u, &|t: f64| site.disturbance(t)).unwrap();
+        let f = site.forecast(t_k + 300.0 * k as f64, 4);
+        let step = mpc
+            .step(&MpcInput {
+                xc: sim.state(),
+                xd: &[],
+                params: &[],
+                u_prev: &u,
+                forecast: &f,
+            })
+            .unwrap();
+        assert!(!step.status.is_success());
+        sources.push(step.source);
+        match (&step.u, step.source) {
+            (Some(v), InputSource::ShiftedPlan(age)) => {
+                assert_eq!(v, &ok.plan[age], "the plan entry {age} samples later");
+                u = v.clone();
+            }
+            (None, InputSource::NoPlan) => {}
+            other => panic!("unexpected {other:?}"),
+        }
+    }
+    assert_eq!(
+        sources,
+        vec![
+            InputSource::ShiftedPlan(1),
+            InputSource::ShiftedPlan(2),
+            InputSource::ShiftedPlan(3),
+            InputSource::NoPlan
+        ]
+    );
+}
+
+#[test]
+fn from_far_outside_the_band_the_problem_stays_solvable_and_recovers_comfort() {
+    let site = Site::office5();
+    let t_k = Calendar::t_s_of_date(6, 5).unwrap() + 9.0 * 3600.0;
+    let (sim, u_prev) = plant_under_rbc(&site, t_k);
+    let mut x = sim.state().to_vec();
+    let l = site.params.layout();
+    for i in 0..5 {
+        x[l.t_a(i)] = 30.0;
+    }
+    let model = Arc::new(PlantModel::new(site.params.clone()));
+    let mut mpc = EconomicMpc::new(model, MpcSettings::default().horizon(24)).unwrap();
+    let f = site.forecast(t_k, 24);
+    let step = mpc
+        .step(&MpcInput {
+            xc: &x,
+            xd: &[],
+            params: &[],
+            u_prev: &u_prev,
+            forecast: &f,
+        })
+        .unwrap();
+    assert!(step.status.is_success(), "{:?}", step.status);
+    let first = &step.predicted_zones_c[0];
+    let last = step.predicted_zones_c.last().unwrap();
+    println!("from 30 °C: after one sample {first:.2?}, after 2 h {last:.2?}");
+    assert!(
+        first.iter().any(|&t| t > 24.0),
+        "one sample cannot cool 6 K"
+    );
+    assert!(
+        last.iter().all(|&t| t <= 24.05),
+        "back in the band within 2 h: {last:?}"
+    );
+    assert!(step.u.unwrap()[0] < 14.0, "full cooling first");
+}
+
+#[test]
+fn warm_starts_take_fewer_iterations_than_cold_over_24_samples() {
+    let site = Site::office5();
+    let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 7.0 * 3600.0;
+    let (mut sim, mut u) = plant_under_rbc(&site, t0);
+    let model = Arc::new(PlantModel::new(site.params.clone()));
+    let settings = MpcSettings::default().horizon(12);
+    let mut warm = EconomicMpc::new(model.clone(), settings.clone()).unwrap();
+    let mut cold = EconomicMpc::new(model, settings.warm_start(false)).unwrap();
+    let (mut it_warm, mut it_cold) = (Vec::new(), Vec::new());
+    for k in 0..24 {
+        let f = site.forecast(t0 + 300.0 * k as f64, 12);
+        let input = MpcInput {
+            xc: sim.state(),
+            xd: &[],
+            params: &[],
+            u_prev: &u,
+            forecast: &f,
+        };
+        let w = warm.step(&input).unwrap();
+        let c = cold.step(&input).unwrap();
+        assert!(w.status.is_success() && c.status.is_success());
+        if k > 0 {
+            assert!(w.warm);
+            it_warm.push(w.iterations as f64);
+            it_cold.push(c.iterations as f64);
+        }
+        u = w.u.unwrap();
+        sim.advance(&u, &|t: f64| site.disturbance(t)).unwrap();
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    println!(
+        "iterations over 23 samples: warm mean {:.1} (max {}), cold mean {:.1}",
+        mean(&it_warm),
+        it_warm.iter().cloned().fold(0.0, f64::max),
+        mean(&it_cold)
+    );
+    assert!(mean(&it_warm) < mean(&it_cold) / 2.0);
+}

@@ -145,6 +145,27 @@ impl EconomicMpc {
         &self.settings
     }
 
+    /// Replaces the settings that can change between solves (weights and bounds are
+    /// loaded each step; the shape — horizon, degree, elements — must stay the same).
+    pub fn set_settings(&mut self, settings: MpcSettings) {
+        assert_eq!(
+            (
+                settings.horizon,
+                settings.degree,
+                settings.elements_per_sample
+            ),
+            (
+                self.settings.horizon,
+                self.settings.degree,
+                self.settings.elements_per_sample
+            ),
+            "the problem shape is fixed when the MPC is built"
+        );
+        self.problem
+            .set_input_bounds(settings.t_cs_bounds_c, settings.t_zs_bounds_c);
+        self.settings = settings;
+    }
+
     /// The underlying problem (for instance files, derivative checks and sizes).
     pub fn problem(&self) -> &MpcProblem {
         &self.problem
