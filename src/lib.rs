@@ -10,6 +10,7 @@
 pub mod building;
 pub mod collocation;
 pub mod controller;
+pub mod experiment;
 pub mod model;
 pub mod mpc;
 pub mod nlp;

@@ -1,0 +1,39 @@
+//! The experiment runner (DESIGN.md §10): weather, building and plant; a pre-control phase
+//! (identification, or an RBC warm-up) up to the control start; then each supervisory
+//! controller in closed loop over the control period from the same plant state and
+//! noise seed; KPIs, `summary.json` and one trajectory CSV per controller.
+
+mod closed_loop;
+mod config;
+mod controller;
+mod environment;
+mod error;
+mod forecast;
+mod kpi;
+mod precontrol;
+mod progress;
+mod registry;
+mod runner;
+mod summary;
+mod trajectory;
+
+pub use closed_loop::{run_closed_loop, LoopStart, Step};
+pub use config::{BuildingSource, ExperimentConfig, MonthDay, WeatherSource};
+pub use controller::{
+    ControllerError, Decision, RbcController, SampleContext, SolveStats, SupervisoryController,
+};
+pub use environment::Environment;
+pub use error::ExperimentError;
+pub use forecast::{Forecast, ForecastView};
+pub use kpi::{
+    discomfort, percentile_sorted, savings_pct, DiscomfortMeter, IterationSpread, SolveLog, Spread,
+};
+pub use precontrol::{PreControl, PreControlOutcome, PreControlSpan, RbcPreControl};
+pub use progress::{Progress, Silent, TerminalBar};
+pub use registry::{ControllerConstructor, ControllerRegistry, ControllerSetup};
+pub use runner::{run_experiment, ExperimentHooks, SUMMARY_FILE};
+pub use summary::{
+    ControllerFailure, ControllerSummary, IpoptIterations, Savings, Scenario, SolveMs, Summary,
+    BASELINE,
+};
+pub use trajectory::{format_time, SampleRecord, TrajectoryWriter};

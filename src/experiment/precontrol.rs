@@ -1,0 +1,130 @@
+//! The phase before the control period (DESIGN.md §10): identification over the `id_days`
+//! days just before the control start, or, with `id_days` = 0, an RBC warm-up over the 4
+//! days before it that no controller's figures include. It brings the plant to the
+//! control start; the state it leaves is the same for every controller.
+//!
+//! [`PreControl`] is the hook: the identification phase (multisine excitation and MHE)
+//! implements it and hands its report (for `summary.json` under `identification`) and
+//! whatever the LBMPC needs (e.g. the running MHE) to the controllers' constructors.
+
+use std::any::Any;
+
+use crate::controller::RbcKind;
+use crate::plant::{PlantMeasurement, Simulator};
+
+use super::{
+    run_closed_loop, Environment, ExperimentError, Forecast, LoopStart, Progress, RbcController,
+    SupervisoryController,
+};
+
+/// The time span of the phase: `n_samples` samples of `dt_s` from `t_start_s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PreControlSpan {
+    /// First sample, s since 1 January 00:00 (the simulator's current time).
+    pub t_start_s: f64,
+    /// Samples to run; the control period starts right after them.
+    pub n_samples: usize,
+    /// Sample time, s.
+    pub dt_s: f64,
+    /// Samples per day.
+    pub samples_per_day: usize,
+}
+
+/// What the phase leaves for the control period.
+pub struct PreControlOutcome {
+    /// Measurement at the control start (the last sample's end).
+    pub last_measurement: PlantMeasurement,
+    /// Input applied over the last sample.
+    pub u_last: Vec<f64>,
+    /// Report for `summary.json` under `identification`.
+    pub identification: Option<serde_json::Value>,
+    /// State for the controllers' constructors (downcast by the one that knows it).
+    pub handoff: Option<Box<dyn Any + Send>>,
+}
+
+/// Drives the plant from the simulation start to the control start.
+pub trait PreControl {
+    /// Name for the summary's `scenario.pre_control`.
+    fn name(&self) -> &str;
+    /// Advances `sim` by exactly `span.n_samples` samples.
+    fn run(
+        &mut self,
+        sim: &mut Simulator,
+        env: &Environment,
+        span: &PreControlSpan,
+        progress: &mut dyn Progress,
+    ) -> Result<PreControlOutcome, ExperimentError>;
+}
+
+/// A rule-based baseline drives the phase (the warm-up, and for now also the place of
+/// identification).
+#[derive(Debug, Clone)]
+pub struct RbcPreControl {
+    kind: RbcKind,
+    name: String,
+}
+
+impl RbcPreControl {
+    /// The phase driven by `kind`, reported as `name` (e.g. `rbc-warmup`).
+    pub fn new(kind: RbcKind, name: impl Into<String>) -> Self {
+        Self {
+            kind,
+            name: name.into(),
+        }
+    }
+}
+
+impl PreControl for RbcPreControl {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn run(
+        &mut self,
+        sim: &mut Simulator,
+        env: &Environment,
+        span: &PreControlSpan,
+        progress: &mut dyn Progress,
+    ) -> Result<PreControlOutcome, ExperimentError> {
+        let n = env.n_zones();
+        let mut rbc = RbcController::new(self.kind, n);
+        let measurement = sim
+            .measure(env)
+            .map_err(|source| ExperimentError::Simulator {
+                context: format!("{}, start", self.name),
+                source,
+            })?;
+        // The input "before" the phase: coil at its setback, reheat closed.
+        let mut u_prev = vec![12.0; n + 1];
+        u_prev[0] = 18.0;
+        let forecast = Forecast::new(env, span.t_start_s, span.dt_s, span.n_samples + 1);
+        progress.start(
+            &self.name,
+            span.n_samples as u64,
+            span.samples_per_day as u64,
+        );
+        let end = run_closed_loop(
+            sim,
+            env,
+            &forecast,
+            &mut rbc as &mut dyn SupervisoryController,
+            LoopStart {
+                measurement,
+                u_prev,
+            },
+            span.n_samples,
+            &mut |_| {
+                progress.advance(1);
+                Ok(())
+            },
+        );
+        progress.finish(end.is_ok());
+        let end = end?;
+        Ok(PreControlOutcome {
+            last_measurement: end.measurement,
+            u_last: end.u_prev,
+            identification: None,
+            handoff: None,
+        })
+    }
+}

@@ -1,0 +1,231 @@
+//! `summary.json`: provenance, scenario, per-controller KPIs, savings against the RBC,
+//! the identification report and the controllers that failed. The field names are read
+//! by other tools: keep them.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::Provenance;
+
+use super::{ExperimentError, IterationSpread, Spread};
+
+/// What was run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scenario {
+    /// Weather source (file path or the embedded generator's name).
+    pub weather_source: String,
+    /// Building name.
+    pub building: String,
+    /// Identification days before the control start (0: RBC warm-up instead).
+    pub id_days: u32,
+    /// Control-period days.
+    pub control_days: u32,
+    /// Plant seed.
+    pub seed: u64,
+    /// First control day, `MM-DD`.
+    pub control_start: String,
+    /// Its t_s, s since 1 January 00:00.
+    pub control_start_t_s: f64,
+    /// Sample time Δt, s.
+    pub dt_s: f64,
+    /// What drove the plant before the control start (`rbc-warmup`, `rbc`, or the
+    /// identification phase's name).
+    pub pre_control: String,
+    /// Days of that phase.
+    pub pre_control_days: u32,
+}
+
+/// Per-sample solve times of an optimising controller, ms.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SolveMs {
+    /// MPC solves.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub mpc: Option<Spread>,
+    /// MHE solves.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub mhe: Option<Spread>,
+}
+
+/// Ipopt iterations per sample of an optimising controller.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct IpoptIterations {
+    /// MPC solves.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub mpc: Option<IterationSpread>,
+    /// MHE solves.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub mhe: Option<IterationSpread>,
+}
+
+/// KPIs of one controller over the control period (DESIGN.md §10).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerSummary {
+    /// Cooling-coil energy, kWh.
+    pub cooling_kwh: f64,
+    /// Reheat energy, kWh.
+    pub heating_kwh: f64,
+    /// Their sum, kWh.
+    pub total_kwh: f64,
+    /// BOPTEST `tdis_tot`, K·h per zone.
+    pub tdis_kh_per_zone: f64,
+    /// Largest distance of a true zone temperature outside the band, K.
+    pub max_violation_k: f64,
+    /// Samples where a fallback input was applied.
+    pub fallbacks: usize,
+    /// Fallback reasons and how often each occurred.
+    pub fallback_reasons: BTreeMap<String, usize>,
+    /// Mean controller compute time per sample over Δt (BOPTEST `time_rat`).
+    pub time_rat: f64,
+    /// Solve-time spread, for optimising controllers.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub solve_ms: Option<SolveMs>,
+    /// Iteration spread, for optimising controllers.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub ipopt_iterations: Option<IpoptIterations>,
+    /// Samples run.
+    pub samples: usize,
+    /// Wall time of the whole run (controller and simulation), s.
+    pub wall_s: f64,
+    /// Trajectory file name (in the output directory).
+    pub csv: String,
+}
+
+/// Savings of one controller against the RBC, % (`None`: the RBC used none of it).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Savings {
+    /// Cooling coil.
+    pub cooling: Option<f64>,
+    /// Reheat coils.
+    pub heating: Option<f64>,
+    /// Total.
+    pub total: Option<f64>,
+}
+
+/// A controller whose run stopped with an error.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerFailure {
+    /// The error, as displayed.
+    pub error: String,
+    /// Samples completed before it (their CSV rows are kept).
+    pub samples_done: usize,
+}
+
+/// The whole report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// What produced it.
+    pub provenance: Provenance,
+    /// What was run.
+    pub scenario: Scenario,
+    /// Controllers in the order they ran.
+    pub run_order: Vec<String>,
+    /// KPIs of every controller that finished.
+    pub controllers: BTreeMap<String, ControllerSummary>,
+    /// Savings against `rbc` of every other finished controller (empty without `rbc`).
+    pub savings_vs_rbc_pct: BTreeMap<String, Savings>,
+    /// The identification phase's report, when there was one.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub identification: Option<serde_json::Value>,
+    /// Controllers that failed.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty", default)]
+    pub errors: BTreeMap<String, ControllerFailure>,
+}
+
+/// The baseline of the savings.
+pub const BASELINE: &str = "rbc";
+
+impl Summary {
+    /// An empty report for `scenario`.
+    pub fn new(scenario: Scenario) -> Self {
+        Self {
+            provenance: Provenance::current(),
+            scenario,
+            run_order: Vec::new(),
+            controllers: BTreeMap::new(),
+            savings_vs_rbc_pct: BTreeMap::new(),
+            identification: None,
+            errors: BTreeMap::new(),
+        }
+    }
+
+    /// Recomputes the savings of every finished controller against `rbc`.
+    pub fn update_savings(&mut self) {
+        self.savings_vs_rbc_pct.clear();
+        let Some(base) = self.controllers.get(BASELINE).cloned() else {
+            return;
+        };
+        for (name, c) in &self.controllers {
+            if name != BASELINE {
+                let s = Savings {
+                    cooling: super::savings_pct(base.cooling_kwh, c.cooling_kwh),
+                    heating: super::savings_pct(base.heating_kwh, c.heating_kwh),
+                    total: super::savings_pct(base.total_kwh, c.total_kwh),
+                };
+                self.savings_vs_rbc_pct.insert(name.clone(), s);
+            }
+        }
+    }
+
+    /// Writes pretty JSON to `path` through a temporary file and a rename, so a reader
+    /// never sees half a report.
+    pub fn write(&self, path: &Path) -> Result<(), ExperimentError> {
+        let text = serde_json::to_string_pretty(self).map_err(|source| ExperimentError::Json {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(&tmp, text + "\n").map_err(|e| ExperimentError::io(&tmp, e))?;
+        std::fs::rename(&tmp, path).map_err(|e| ExperimentError::io(path, e))
+    }
+
+    /// A plain-text table of the KPIs, one row per controller in run order.
+    pub fn table(&self) -> String {
+        let pct = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:+.1}"));
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{:<10} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>9}",
+            "controller",
+            "cool kWh",
+            "heat kWh",
+            "total kWh",
+            "sav c %",
+            "sav h %",
+            "sav t %",
+            "tdis Kh",
+            "max K",
+            "fallb",
+            "time_rat"
+        );
+        for name in &self.run_order {
+            if let Some(c) = self.controllers.get(name) {
+                let sv = self.savings_vs_rbc_pct.get(name);
+                let _ = writeln!(
+                    s,
+                    "{:<10} {:>9.1} {:>9.1} {:>9.1} {:>8} {:>8} {:>8} {:>8.3} {:>8.3} {:>6} {:>9.2e}",
+                    name,
+                    c.cooling_kwh,
+                    c.heating_kwh,
+                    c.total_kwh,
+                    pct(sv.and_then(|s| s.cooling)),
+                    pct(sv.and_then(|s| s.heating)),
+                    pct(sv.and_then(|s| s.total)),
+                    c.tdis_kh_per_zone,
+                    c.max_violation_k,
+                    c.fallbacks,
+                    c.time_rat,
+                );
+            } else if let Some(f) = self.errors.get(name) {
+                let _ = writeln!(
+                    s,
+                    "{name:<10} FAILED after {} samples: {}",
+                    f.samples_done, f.error
+                );
+            }
+        }
+        s
+    }
+}
