@@ -250,6 +250,7 @@ pub fn full_spec() -> OcpSpec {
         intervals: 4,
         dt_s: 300.0,
         degree: 3,
+        elements_per_sample: 1,
         initial_state: Freedom::Free,
         inputs: Freedom::Free,
         parameters: Freedom::Free,
@@ -313,6 +314,13 @@ use lbmpc::nlp::{
 fn whole_nlp_derivatives_match_finite_differences() {
     for (seed, spec) in [
         (1, full_spec()),
+        (
+            4,
+            OcpSpec {
+                elements_per_sample: 2,
+                ..full_spec()
+            },
+        ),
         (
             2,
             OcpSpec {
