@@ -86,17 +86,13 @@ fn main() -> ExitCode {
         Ok(summary) => {
             let sc = &summary.scenario;
             println!(
-                "{} on {}: {} from {} ({} d), control {} d from {} (seed {})",
+                "{} on {}; pre-control `{}` over the {} d before {}; control {} d; seed {}",
                 sc.building,
                 sc.weather_source,
                 sc.pre_control,
-                lbmpc::experiment::format_time(
-                    &lbmpc::weather::Calendar::TMY3,
-                    sc.control_start_t_s - f64::from(sc.pre_control_days) * 86_400.0
-                ),
                 sc.pre_control_days,
-                sc.control_days,
                 sc.control_start,
+                sc.control_days,
                 sc.seed
             );
             print!("{}", summary.table());

@@ -69,9 +69,9 @@ impl FromStr for MonthDay {
                 .flatten()
         };
         match (num(m), num(d)) {
-            (Some(month), Some(day)) => MonthDay::new(month, day).map_err(|_| {
-                bad("no such date in a non-leap year (TMY years have no 29 February)")
-            }),
+            (Some(month), Some(day)) => {
+                MonthDay::new(month, day).map_err(|_| bad("no such date in a non-leap year"))
+            }
             _ => Err(bad("expected MM-DD, e.g. 06-05")),
         }
     }

@@ -34,6 +34,7 @@ pub struct TerminalBar {
     visible: bool,
     bar: Option<ProgressBar>,
     samples_per_day: u64,
+    total_days: f64,
     started: Instant,
 }
 
@@ -50,6 +51,7 @@ impl TerminalBar {
             visible: std::io::stderr().is_terminal(),
             bar: None,
             samples_per_day: 288,
+            total_days: 0.0,
             started: Instant::now(),
         }
     }
@@ -58,14 +60,15 @@ impl TerminalBar {
         let days = done as f64 / self.samples_per_day.max(1) as f64;
         let minutes = self.started.elapsed().as_secs_f64() / 60.0;
         let speed = if minutes > 0.0 { days / minutes } else { 0.0 };
-        format!("{days:.1} d simulated, {speed:.1} d/min")
+        format!("day {days:.1}/{:.0}, {speed:.1} d/min", self.total_days)
     }
 }
 
 impl Progress for TerminalBar {
     fn start(&mut self, label: &str, total_samples: u64, samples_per_day: u64) {
         self.finish(true);
-        self.samples_per_day = samples_per_day;
+        self.samples_per_day = samples_per_day.max(1);
+        self.total_days = total_samples as f64 / self.samples_per_day as f64;
         self.started = Instant::now();
         let target = if self.visible {
             ProgressDrawTarget::stderr()
@@ -73,13 +76,12 @@ impl Progress for TerminalBar {
             ProgressDrawTarget::hidden()
         };
         let bar = ProgressBar::with_draw_target(Some(total_samples), target);
-        let style = ProgressStyle::with_template(
-            "{prefix:>10} [{bar:30}] {pos}/{len} samples  {msg}  eta {eta}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> ");
+        let style = ProgressStyle::with_template("{prefix:>12} [{bar:25}] {msg}  eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> ");
         bar.set_style(style);
         bar.set_prefix(label.to_string());
+        bar.set_message(self.message(0));
         self.bar = Some(bar);
     }
 
@@ -87,7 +89,7 @@ impl Progress for TerminalBar {
         if let Some(bar) = &self.bar {
             bar.inc(samples);
             let done = bar.position();
-            if done % self.samples_per_day.clamp(1, 12) == 0 || Some(done) == bar.length() {
+            if done % 12 == 0 || Some(done) == bar.length() {
                 bar.set_message(self.message(done));
             }
         }

@@ -84,7 +84,7 @@ pub fn run_experiment(
             &mut warmup
         }
         _ => {
-            warmup = RbcPreControl::new(RbcKind::Paper, "rbc");
+            warmup = RbcPreControl::new(RbcKind::Paper, "rbc-stand-in");
             &mut warmup
         }
     };

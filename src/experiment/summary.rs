@@ -31,8 +31,9 @@ pub struct Scenario {
     pub control_start_t_s: f64,
     /// Sample time Δt, s.
     pub dt_s: f64,
-    /// What drove the plant before the control start (`rbc-warmup`, `rbc`, or the
-    /// identification phase's name).
+    /// What drove the plant before the control start: `rbc-warmup` (id_days = 0),
+    /// `rbc-stand-in` (the RBC in place of the identification phase not yet wired in),
+    /// or the identification phase's name.
     pub pre_control: String,
     /// Days of that phase.
     pub pre_control_days: u32,
@@ -187,7 +188,7 @@ impl Summary {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:<10} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>9}",
+            "{:<10} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>9} {:>8}",
             "controller",
             "cool kWh",
             "heat kWh",
@@ -198,14 +199,15 @@ impl Summary {
             "tdis Kh",
             "max K",
             "fallb",
-            "time_rat"
+            "time_rat",
+            "wall s"
         );
         for name in &self.run_order {
             if let Some(c) = self.controllers.get(name) {
                 let sv = self.savings_vs_rbc_pct.get(name);
                 let _ = writeln!(
                     s,
-                    "{:<10} {:>9.1} {:>9.1} {:>9.1} {:>8} {:>8} {:>8} {:>8.3} {:>8.3} {:>6} {:>9.2e}",
+                    "{:<10} {:>9.1} {:>9.1} {:>9.1} {:>8} {:>8} {:>8} {:>8.3} {:>8.3} {:>6} {:>9.2e} {:>8.1}",
                     name,
                     c.cooling_kwh,
                     c.heating_kwh,
@@ -217,6 +219,7 @@ impl Summary {
                     c.max_violation_k,
                     c.fallbacks,
                     c.time_rat,
+                    c.wall_s,
                 );
             } else if let Some(f) = self.errors.get(name) {
                 let _ = writeln!(
