@@ -109,6 +109,7 @@ fn one_day_rbc_run_writes_a_complete_summary_and_csvs() {
     assert!(v["savings_vs_rbc_pct"].get("rbc").is_none());
     // Rule-based controllers carry no solver statistics.
     assert!(v["controllers"]["rbc"].get("solve_ms").is_none());
+    let _ = std::fs::remove_dir_all(&cfg.out_dir);
 }
 
 #[test]
@@ -119,7 +120,9 @@ fn the_same_seed_gives_the_same_run_and_another_seed_does_not() {
             ..one_day(name, &["rbc"])
         };
         let s = run_experiment(&cfg, &mut ExperimentHooks::default()).unwrap();
-        (s, rows_without_timing(&cfg.out_dir.join("rbc.csv")))
+        let rows = rows_without_timing(&cfg.out_dir.join("rbc.csv"));
+        let _ = std::fs::remove_dir_all(&cfg.out_dir);
+        (s, rows)
     };
     let (a, rows_a) = run("seed-a", 7);
     let (b, rows_b) = run("seed-b", 7);
@@ -214,6 +217,7 @@ fn every_controller_starts_from_the_same_plant_state() {
         rows_without_timing(&cfg.out_dir.join("probe-a.csv")),
         rows_without_timing(&cfg.out_dir.join("probe-b.csv"))
     );
+    let _ = std::fs::remove_dir_all(&cfg.out_dir);
 }
 
 /// An "optimising" test double: RBC inputs with made-up solver figures, a 48-node
@@ -290,6 +294,7 @@ fn solver_statistics_and_fallbacks_reach_the_summary() {
     assert_eq!(c["fallback_reasons"]["shifted plan"], 3);
     // No RBC in this run: no savings.
     assert_eq!(v["savings_vs_rbc_pct"], serde_json::json!({}));
+    let _ = std::fs::remove_dir_all(&cfg.out_dir);
 }
 
 #[test]
@@ -316,6 +321,7 @@ fn a_failing_controller_keeps_the_finished_work_and_the_others_run() {
     let csv = std::fs::read_to_string(cfg.out_dir.join("fake-mpc.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 10);
     assert!(summary.table().contains("FAILED after 10 samples"));
+    let _ = std::fs::remove_dir_all(&cfg.out_dir);
 }
 
 /// Returns an input of the wrong length.
@@ -341,9 +347,11 @@ fn bad_inputs_and_names_are_input_errors_naming_what_is_wrong() {
         registry,
         ..ExperimentHooks::default()
     };
-    let s = run_experiment(&one_day("broken", &["broken"]), &mut hooks).unwrap();
+    let cfg = one_day("broken", &["broken"]);
+    let s = run_experiment(&cfg, &mut hooks).unwrap();
     let msg = &s.errors["broken"].error;
     assert!(msg.contains("u has 2 entries, expected 6"), "{msg}");
+    let _ = std::fs::remove_dir_all(&cfg.out_dir);
 
     let err = |cfg: ExperimentConfig| {
         let e = run_experiment(&cfg, &mut ExperimentHooks::default()).unwrap_err();
@@ -371,4 +379,5 @@ fn bad_inputs_and_names_are_input_errors_naming_what_is_wrong() {
         ..one_day("bad-building", &["rbc"])
     });
     assert!(e.contains("b.json:2:"), "{e}");
+    let _ = std::fs::remove_dir_all(&bad);
 }
