@@ -379,5 +379,10 @@ fn bad_inputs_and_names_are_input_errors_naming_what_is_wrong() {
         ..one_day("bad-building", &["rbc"])
     });
     assert!(e.contains("b.json:2:"), "{e}");
+    let e = err(ExperimentConfig {
+        out_dir: path.join("sub"),
+        ..one_day("bad-out", &["rbc"])
+    });
+    assert!(e.contains("out_dir") && e.contains("b.json/sub"), "{e}");
     let _ = std::fs::remove_dir_all(&bad);
 }

@@ -57,7 +57,7 @@ pub enum ExperimentError {
         /// The simulator's error.
         source: SimError,
     },
-    /// A controller's `decide` or constructor failed.
+    /// A controller's `decide` failed.
     #[error("controller `{controller}` at sample {k} (t = {t_s} s): {source}")]
     Controller {
         /// Controller name.
@@ -67,6 +67,14 @@ pub enum ExperimentError {
         /// Time of the sample, s.
         t_s: f64,
         /// The controller's error.
+        source: ControllerError,
+    },
+    /// A controller's constructor failed.
+    #[error("controller `{controller}` could not be built: {source}")]
+    ControllerSetup {
+        /// Controller name.
+        controller: String,
+        /// The constructor's error.
         source: ControllerError,
     },
     /// A controller returned an input the plant cannot take.

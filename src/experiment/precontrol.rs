@@ -9,7 +9,7 @@
 
 use std::any::Any;
 
-use crate::controller::RbcKind;
+use crate::controller::{PaperRbcConfig, RbcKind};
 use crate::plant::{PlantMeasurement, Simulator};
 
 use super::{
@@ -95,8 +95,9 @@ impl PreControl for RbcPreControl {
                 source,
             })?;
         // The input "before" the phase: coil at its setback, reheat closed.
-        let mut u_prev = vec![12.0; n + 1];
-        u_prev[0] = 18.0;
+        let off = PaperRbcConfig::default();
+        let mut u_prev = vec![off.t_zs_off_c; n + 1];
+        u_prev[0] = off.t_cs_setback_c;
         let forecast = Forecast::new(env, span.t_start_s, span.dt_s, span.n_samples + 1);
         progress.start(
             &self.name,

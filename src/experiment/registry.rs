@@ -121,20 +121,21 @@ impl ControllerRegistry {
         name: &str,
         setup: &ControllerSetup<'_>,
     ) -> Result<Box<dyn SupervisoryController>, ExperimentError> {
-        self.check(name)?;
-        let ctor = self
+        let Some(ctor) = self
             .entries
             .iter_mut()
             .find(|(n, _)| n == name)
             .map(|(_, c)| c)
-            .ok_or_else(|| ExperimentError::UnknownController {
-                name: name.into(),
-                available: Vec::new(),
-            })?;
-        ctor(setup).map_err(|source| ExperimentError::Controller {
+        else {
+            return Err(self.check(name).err().unwrap_or_else(|| {
+                ExperimentError::UnknownController {
+                    name: name.into(),
+                    available: Vec::new(),
+                }
+            }));
+        };
+        ctor(setup).map_err(|source| ExperimentError::ControllerSetup {
             controller: name.into(),
-            k: 0,
-            t_s: f64::NAN,
             source,
         })
     }

@@ -55,7 +55,8 @@ pub fn run_experiment(
     }
     let samples_per_day = cfg.samples_per_day()?;
     let env = Environment::new(cfg.weather.load()?, cfg.building.load()?)?;
-    std::fs::create_dir_all(&cfg.out_dir).map_err(|e| ExperimentError::io(&cfg.out_dir, e))?;
+    std::fs::create_dir_all(&cfg.out_dir)
+        .map_err(|e| ExperimentError::config("out_dir", cfg.out_dir.display(), e.to_string()))?;
     let summary_path = cfg.out_dir.join(SUMMARY_FILE);
 
     let params = env.plant_params().clone();
