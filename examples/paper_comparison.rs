@@ -17,8 +17,8 @@ use std::time::Instant;
 
 use clap::Parser;
 use lbmpc::experiment::{
-    run_experiment, BuildingSource, ExperimentConfig, ExperimentError, ExperimentHooks, MonthDay,
-    TerminalBar, WeatherSource, SUMMARY_FILE,
+    run_experiment, BuildingSource, ExperimentConfig, ExperimentError, ExperimentHooks,
+    InstanceDump, MonthDay, TerminalBar, WeatherSource, SUMMARY_FILE,
 };
 
 /// Compare supervisory HVAC controllers on the paper's experiment.
@@ -49,6 +49,12 @@ struct Args {
     /// Output directory.
     #[arg(long, default_value = "results")]
     out: PathBuf,
+    /// Write the MPCs' problem instances (JSON, see `solve_instance`) into this directory.
+    #[arg(long, value_name = "DIR")]
+    dump_instances: Option<PathBuf>,
+    /// With --dump-instances: write every K-th sample's instance.
+    #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    every: u64,
 }
 
 fn parse_month_day(s: &str) -> Result<MonthDay, String> {
@@ -79,6 +85,10 @@ fn main() -> ExitCode {
         control_start: args.control_start,
         seed: args.seed,
         out_dir: args.out,
+        dump_instances: args.dump_instances.map(|dir| InstanceDump {
+            dir,
+            every: args.every as usize,
+        }),
         ..ExperimentConfig::default()
     };
     let clock = Instant::now();

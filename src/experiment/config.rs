@@ -158,6 +158,18 @@ pub struct ExperimentConfig {
     pub initial_temperature_c: f64,
     /// Simulator settings (Δt, RK4 step, noise); its `seed` is replaced by `seed`.
     pub simulator: SimulatorConfig,
+    /// Write the optimising controllers' problem instances here (`--dump-instances`).
+    #[serde(default)]
+    pub dump_instances: Option<InstanceDump>,
+}
+
+/// Where and how often the MPCs write their problem instances during a run.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct InstanceDump {
+    /// Directory (created if missing); files are `<controller>-<sample>.json`.
+    pub dir: PathBuf,
+    /// Every K-th sample (1 = all).
+    pub every: usize,
 }
 
 impl Default for ExperimentConfig {
@@ -174,6 +186,7 @@ impl Default for ExperimentConfig {
             warmup_days: 4,
             initial_temperature_c: 24.0,
             simulator: SimulatorConfig::default(),
+            dump_instances: None,
         }
     }
 }

@@ -10,6 +10,7 @@ mod environment;
 mod error;
 mod forecast;
 mod kpi;
+mod mpc_controller;
 mod precontrol;
 mod progress;
 mod registry;
@@ -18,7 +19,7 @@ mod summary;
 mod trajectory;
 
 pub use closed_loop::{run_closed_loop, LoopStart, Step};
-pub use config::{BuildingSource, ExperimentConfig, MonthDay, WeatherSource};
+pub use config::{BuildingSource, ExperimentConfig, InstanceDump, MonthDay, WeatherSource};
 pub use controller::{
     ControllerError, Decision, RbcController, SampleContext, SolveStats, SupervisoryController,
 };
@@ -28,6 +29,7 @@ pub use forecast::{Forecast, ForecastView};
 pub use kpi::{
     discomfort, percentile_sorted, savings_pct, DiscomfortMeter, IterationSpread, SolveLog, Spread,
 };
+pub use mpc_controller::{comfort_nodes, plant_forecast, ExmpcController};
 pub use precontrol::{PreControl, PreControlOutcome, PreControlSpan, RbcPreControl};
 pub use progress::{Progress, Silent, TerminalBar};
 pub use registry::{ControllerConstructor, ControllerRegistry, ControllerSetup};

@@ -22,6 +22,8 @@ pub struct ControllerSetup<'a> {
     pub seed: u64,
     /// Whatever the identification phase handed on (e.g. the running MHE), to downcast.
     pub handoff: Option<&'a (dyn Any + Send)>,
+    /// Where the optimising controllers write their problem instances, if asked to.
+    pub dump_instances: Option<&'a super::InstanceDump>,
 }
 
 /// Builds a controller for one run.
@@ -49,7 +51,7 @@ impl ControllerRegistry {
         }
     }
 
-    /// `rbc` (the paper's rule) and `rbc-reset`, with `exmpc` and `lbmpc` marked planned.
+    /// `rbc` (the paper's rule), `rbc-reset` and `exmpc`, with `lbmpc` marked planned.
     pub fn with_baselines() -> Self {
         let mut r = Self::empty();
         for kind in [RbcKind::Paper, RbcKind::Reset] {
@@ -62,9 +64,14 @@ impl ControllerRegistry {
                 }),
             );
         }
-        r.plan(
+        r.register(
             "exmpc",
-            "the exact-model MPC is not wired into the runner yet",
+            Box::new(|s: &ControllerSetup<'_>| {
+                Ok(Box::new(super::ExmpcController::new(
+                    s,
+                    crate::mpc::MpcSettings::default(),
+                )?) as Box<dyn SupervisoryController>)
+            }),
         );
         r.plan(
             "lbmpc",

@@ -126,6 +126,7 @@ pub fn run_experiment(
         samples_per_day,
         out_dir: cfg.out_dir.clone(),
         seed: cfg.seed,
+        dump_instances: cfg.dump_instances.clone(),
     };
     for name in &cfg.controllers {
         summary.run_order.push(name.clone());
@@ -158,6 +159,7 @@ struct ControlRun<'a> {
     samples_per_day: usize,
     out_dir: PathBuf,
     seed: u64,
+    dump_instances: Option<super::InstanceDump>,
 }
 
 /// Meters of one controller's run.
@@ -188,6 +190,7 @@ impl ControlRun<'_> {
             dt_s: self.sim_at_start.config().dt_s,
             seed: self.seed,
             handoff: self.outcome.handoff.as_deref(),
+            dump_instances: self.dump_instances.as_ref(),
         };
         let mut controller = registry.create(name, &setup).map_err(|e| (e, 0))?;
         let dt_s = setup.dt_s;

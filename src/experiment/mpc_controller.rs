@@ -1,0 +1,143 @@
+//! The economic MPC as a supervisory controller of the experiment: EXMPC (the plant's own
+//! equations and the true state). The learned-model variant (LBMPC) plugs in the same way
+//! with the MHE's estimate.
+
+use std::sync::Arc;
+
+use super::{
+    ControllerError, ControllerSetup, Decision, ForecastView, InstanceDump, RbcController,
+    SampleContext, SolveStats, SupervisoryController,
+};
+use crate::building::Building;
+use crate::controller::RbcKind;
+use crate::mpc::{
+    EconomicMpc, InputSource, ModelKind, MpcForecast, MpcInput, MpcInstance, MpcSettings,
+};
+use crate::plant::PlantModel;
+
+/// EXMPC's forecast: the plant's data vector [T_amb, I_facade, Q_occ, Q_other = 0] at every
+/// node (Q_other is unmeasured, so the exact-model MPC does not know it either).
+pub fn plant_forecast(view: &ForecastView<'_>) -> MpcForecast {
+    let nodes = 0..view.n_nodes();
+    MpcForecast {
+        disturbances: nodes
+            .clone()
+            .map(|l| {
+                let mut d = vec![view.t_amb_c(l)];
+                d.extend_from_slice(view.facade_w_per_m2(l));
+                d.extend_from_slice(view.q_occ_w(l));
+                d.extend(std::iter::repeat_n(0.0, view.n_zones()));
+                d
+            })
+            .collect(),
+        comfort_c: comfort_nodes(view),
+        t_sc_upper_c: view.t_sc_upper_strict_nodes_c().to_vec(),
+    }
+}
+
+/// The strict comfort band (T_heat, T_cool) at every node of a forecast.
+pub fn comfort_nodes(view: &ForecastView<'_>) -> Vec<(f64, f64)> {
+    view.comfort_band_strict_nodes()
+        .iter()
+        .map(|b| (b.t_heat_c, b.t_cool_c))
+        .collect()
+}
+
+/// The exact-model MPC: plant equations, true plant state, RBC as the last fallback.
+pub struct ExmpcController {
+    mpc: EconomicMpc,
+    fallback: RbcController,
+    building: Building,
+    dump: Option<InstanceDump>,
+}
+
+impl ExmpcController {
+    /// EXMPC for the experiment's plant with `settings`.
+    pub fn new(
+        setup: &ControllerSetup<'_>,
+        settings: MpcSettings,
+    ) -> Result<Self, ControllerError> {
+        let model = Arc::new(PlantModel::new(setup.plant_params.clone()));
+        let mpc =
+            EconomicMpc::new(model, settings).map_err(|e| ControllerError::Other(Box::new(e)))?;
+        if let Some(d) = setup.dump_instances {
+            std::fs::create_dir_all(&d.dir).map_err(|e| ControllerError::Other(Box::new(e)))?;
+        }
+        Ok(Self {
+            mpc,
+            fallback: RbcController::new(RbcKind::Paper, setup.env.n_zones()),
+            building: setup.env.building().clone(),
+            dump: setup.dump_instances.cloned(),
+        })
+    }
+}
+
+impl SupervisoryController for ExmpcController {
+    fn name(&self) -> &str {
+        "exmpc"
+    }
+
+    fn horizon(&self) -> usize {
+        self.mpc.settings().horizon
+    }
+
+    fn decide(&mut self, ctx: &SampleContext<'_>) -> Result<Decision, ControllerError> {
+        let forecast = plant_forecast(&ctx.forecast);
+        let input = MpcInput {
+            xc: &ctx.measurement.state,
+            xd: &[],
+            params: &[],
+            u_prev: ctx.u_prev,
+            forecast: &forecast,
+        };
+        let dump = self.dump.as_ref().filter(|d| ctx.k % d.every.max(1) == 0);
+        let warm_start = dump.and_then(|_| self.mpc.next_warm_start());
+        let step = self
+            .mpc
+            .step(&input)
+            .map_err(|e| ControllerError::Other(Box::new(e)))?;
+        if let Some(d) = dump {
+            let inst = MpcInstance::new(
+                &self.building,
+                ModelKind::Plant,
+                self.mpc.settings(),
+                ctx.t_s,
+                &input,
+                warm_start.as_ref().filter(|_| step.warm),
+                Some(&step),
+            );
+            let path = d.dir.join(format!("exmpc-{:05}.json", ctx.k));
+            inst.write(&path)
+                .map_err(|e| ControllerError::Other(Box::new(e)))?;
+        }
+        let stats = SolveStats {
+            wall_ms: step.wall_time.as_secs_f64() * 1e3,
+            iterations: step.iterations,
+            status: format!("{:?}", step.status),
+            warm: step.warm,
+        };
+        let (u, fallback) = match (step.u, step.source) {
+            (Some(u), InputSource::Optimal) => (u, None),
+            (Some(u), InputSource::ShiftedPlan(age)) => (
+                u,
+                Some(format!(
+                    "{:?}: previous plan, {age} sample(s) old",
+                    step.status
+                )),
+            ),
+            _ => {
+                let d = self.fallback.decide(ctx)?;
+                (
+                    d.u,
+                    Some(format!("{:?}: no plan left, RBC input", step.status)),
+                )
+            }
+        };
+        Ok(Decision {
+            u,
+            mpc: Some(stats),
+            mhe: None,
+            fallback,
+        })
+    }
+}
