@@ -10,6 +10,9 @@
 pub mod building;
 pub mod collocation;
 pub mod controller;
+pub mod excitation;
+pub mod identification;
+pub mod mhe;
 pub mod model;
 pub mod mpc;
 pub mod nlp;

@@ -1,0 +1,477 @@
+//! Moving horizon estimation of the learned model's states and all its parameters
+//! (DESIGN.md §7), over the generic transcription.
+//!
+//! Every sample the estimator takes the newest measurement y_k (all 2n + 1 states, NaN
+//! where missing), the disturbances d_k and the input applied since the previous sample,
+//! and solves the window of the last M + 1 samples (fewer until it is full, with one cached
+//! NLP per window length). Full windows are warm-started from the previous solution shifted
+//! by one sample (primal and multipliers); the new last node starts at its measurement, or
+//! at the one-step prediction where that is missing. A failed solve keeps the previous
+//! parameters, predicts the state one step and drops the warm start.
+
+mod problem;
+mod settings;
+mod window;
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+pub use problem::MheProblem;
+pub use settings::{GroupValues, MheSettings, SettingsError, StateWeights};
+pub use window::{Window, WindowNode};
+
+use crate::model::LearnedModel;
+use crate::nlp::{self, SolveControl, SolveError, SolveStatus, StartPoint, WarmStart};
+use crate::transcription::{Src, TranscriptionError};
+
+/// RK4 steps per sample of the one-step predictions that seed new nodes.
+const PREDICTION_SUBSTEPS: usize = 10;
+
+/// The estimator's output at one sample: an owned copy.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MheEstimate {
+    /// Index of the sample (0 for the first one given to the estimator).
+    pub sample: usize,
+    /// Zone temperatures T_z,i at t_k, °C.
+    pub xc: Vec<f64>,
+    /// [T_sc, T_sh,1..n] at t_k, °C.
+    pub xd: Vec<f64>,
+    /// The parameter estimate p̂_k.
+    pub params: Vec<f64>,
+    /// Ipopt's status, `None` when no NLP was solved (the first sample).
+    pub status: Option<SolveStatus>,
+    /// Whether this solve's result was adopted (success or acceptable level).
+    pub accepted: bool,
+    /// Ipopt iterations.
+    pub iterations: usize,
+    /// Wall time of the whole step (loading, solve, extraction).
+    pub wall_time: Duration,
+    /// Objective value of the solve (NaN without one).
+    pub objective: f64,
+    /// Intervals in the window solved.
+    pub window: usize,
+    /// Whether the solve was warm-started from the shifted previous solution.
+    pub warm: bool,
+}
+
+impl MheEstimate {
+    /// The state x = [T_z (n), T_sc, T_sh (n)].
+    pub fn state(&self) -> Vec<f64> {
+        let mut x = self.xc.clone();
+        x.extend_from_slice(&self.xd);
+        x
+    }
+}
+
+/// Errors that stop the estimator (bad data or set-up), as opposed to solver failures,
+/// which are reported in [`MheEstimate`].
+#[derive(Debug, thiserror::Error)]
+pub enum MheError {
+    /// The settings are invalid.
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
+    /// An NLP could not be built.
+    #[error(transparent)]
+    Transcription(#[from] TranscriptionError),
+    /// Ipopt could not be called (bad problem data, not a solver failure).
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+    /// A vector has the wrong length.
+    #[error("MHE input `{what}` has length {got}, expected {want}")]
+    Shape {
+        /// Which input.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The length required.
+        want: usize,
+    },
+    /// A value that must be finite is not.
+    #[error("MHE input `{what}`[{index}] = {value} is not finite")]
+    NotFinite {
+        /// Which input.
+        what: &'static str,
+        /// Index of the bad entry.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// After the first sample every step needs the input applied since the previous one.
+    #[error("MHE sample {sample}: the input applied since the previous sample is missing")]
+    MissingInput {
+        /// Sample index.
+        sample: usize,
+    },
+}
+
+/// The moving horizon estimator with its window, cached NLPs and warm start.
+pub struct MovingHorizonEstimator {
+    model: LearnedModel,
+    settings: MheSettings,
+    problems: HashMap<usize, MheProblem>,
+    window: Window,
+    p_hat: Vec<f64>,
+    /// The previous window's state estimates at its nodes, and the sample of its node 0.
+    prev_nodes: Vec<Vec<f64>>,
+    prev_start: usize,
+    warm: Option<WarmStart>,
+}
+
+impl MovingHorizonEstimator {
+    /// An estimator for `model` starting from the parameters `p0` (e.g.
+    /// `model.random_params(seed)`, DESIGN.md §7).
+    pub fn new(model: LearnedModel, settings: MheSettings, p0: Vec<f64>) -> Result<Self, MheError> {
+        settings.validate()?;
+        check_len("p0", &p0, model.n_params())?;
+        check_finite("p0", &p0)?;
+        let (lo, hi) = model.param_bounds();
+        let p_hat = p0
+            .iter()
+            .zip(lo.iter().zip(&hi))
+            .map(|(&p, (&l, &h))| p.clamp(l, h))
+            .collect();
+        Ok(Self {
+            window: Window::new(settings.horizon + 1),
+            model,
+            settings,
+            problems: HashMap::new(),
+            p_hat,
+            prev_nodes: Vec::new(),
+            prev_start: 0,
+            warm: None,
+        })
+    }
+
+    /// The model structure.
+    pub fn model(&self) -> &LearnedModel {
+        &self.model
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &MheSettings {
+        &self.settings
+    }
+
+    /// The current parameter estimate p̂.
+    pub fn params(&self) -> &[f64] {
+        &self.p_hat
+    }
+
+    /// The measurement window.
+    pub fn window(&self) -> &Window {
+        &self.window
+    }
+
+    /// The cached NLP for a window of `intervals` intervals, if it was built.
+    pub fn problem(&self, intervals: usize) -> Option<&MheProblem> {
+        self.problems.get(&intervals)
+    }
+
+    /// Mutable access to a cached NLP (derivative checks, instance files).
+    pub fn problem_mut(&mut self, intervals: usize) -> Option<&mut MheProblem> {
+        self.problems.get_mut(&intervals)
+    }
+
+    /// One sample: `y` the measured states [T_z (n), T_sc, T_sh (n)] with NaN for missing
+    /// values, `d` the disturbances [T_amb, GHI, Q_occ (n)] at this sample, `u_prev` the
+    /// input applied since the previous sample (`None` only for the first).
+    pub fn step(
+        &mut self,
+        y: &[f64],
+        d: &[f64],
+        u_prev: Option<&[f64]>,
+    ) -> Result<MheEstimate, MheError> {
+        let started = Instant::now();
+        let n = self.model.n_zones();
+        let n_x = 2 * n + 1;
+        check_len("y", y, n_x)?;
+        check_len("d", d, self.model.n_d())?;
+        check_finite("d", d)?;
+        if let Some(&value) = y.iter().find(|v| v.is_infinite()) {
+            let index = y.iter().position(|v| *v == value).unwrap_or(0);
+            return Err(MheError::NotFinite {
+                what: "y",
+                index,
+                value,
+            });
+        }
+        let sample = self.window.newest().map_or(0, |k| k + 1);
+        let u_prev = match (sample, u_prev) {
+            (0, _) => None,
+            (_, Some(u)) => {
+                check_len("u_prev", u, self.model.n_u())?;
+                check_finite("u_prev", u)?;
+                Some(u.to_vec())
+            }
+            (_, None) => return Err(MheError::MissingInput { sample }),
+        };
+        // One-step prediction from the previous estimate: seeds the new node.
+        let prediction = match (&u_prev, self.prev_nodes.last()) {
+            (Some(u), Some(x_prev)) => self.predict(x_prev, u),
+            _ => None,
+        };
+        self.window.push(
+            WindowNode {
+                y: y.to_vec(),
+                d: d.to_vec(),
+            },
+            u_prev,
+        );
+        let intervals = self.window.intervals();
+        let guess_new = fill_missing(y, prediction.as_deref(), n);
+        if intervals == 0 {
+            self.prev_nodes = vec![guess_new.clone()];
+            self.prev_start = sample;
+            return Ok(MheEstimate {
+                sample,
+                xc: guess_new[..n].to_vec(),
+                xd: guess_new[n..].to_vec(),
+                params: self.p_hat.clone(),
+                status: None,
+                accepted: false,
+                iterations: 0,
+                wall_time: started.elapsed(),
+                objective: f64::NAN,
+                window: 0,
+                warm: false,
+            });
+        }
+        if !self.problems.contains_key(&intervals) {
+            let p = MheProblem::new(&self.model, &self.settings, intervals)?;
+            self.problems.insert(intervals, p);
+        }
+        let start_sample = sample - intervals;
+        // x̄: the previous window's estimate at this window's first sample.
+        let x_bar = start_sample
+            .checked_sub(self.prev_start)
+            .and_then(|i| self.prev_nodes.get(i))
+            .cloned()
+            .unwrap_or_else(|| fill_missing(&self.window.node(0).y, None, n));
+        self.load(intervals, &x_bar);
+
+        let warm = self.settings.warm_start
+            && intervals == self.settings.horizon
+            && self.warm.is_some()
+            && self.prev_nodes.len() == intervals + 1;
+        let problem = self.problems.get_mut(&intervals).expect("inserted above");
+        let mut options = self.settings.ipopt.clone();
+        let start = if warm {
+            let w = self.warm.as_ref().expect("checked");
+            let nlp = &problem.nlp;
+            let mut x = nlp.shift_vars(&w.x);
+            for (s, &v) in problem.node_states(intervals).iter().zip(&guess_new) {
+                if let Src::Var(i) = s {
+                    x[*i] = v;
+                }
+            }
+            for &i in nlp.noise(intervals - 1) {
+                x[i] = 0.0;
+            }
+            let mut ws = *options.warm_start();
+            ws.mu_init = Some(self.settings.warm_mu_init);
+            options = options.warm_start_options(ws);
+            StartPoint::Warm(WarmStart {
+                x,
+                lambda: nlp.shift_rows(&w.lambda),
+                z_lower: nlp.shift_vars(&w.z_lower),
+                z_upper: nlp.shift_vars(&w.z_upper),
+            })
+        } else {
+            // Nodes from the previous estimates where they overlap, the new node guessed.
+            let nodes: Vec<Vec<f64>> = (0..=intervals)
+                .map(|l| {
+                    let t = start_sample + l;
+                    t.checked_sub(self.prev_start)
+                        .and_then(|i| self.prev_nodes.get(i))
+                        .cloned()
+                        .unwrap_or_else(|| {
+                            if l == intervals {
+                                guess_new.clone()
+                            } else {
+                                fill_missing(&self.window.node(l).y, None, n)
+                            }
+                        })
+                })
+                .collect();
+            let xc: Vec<Vec<f64>> = nodes.iter().map(|x| x[..n].to_vec()).collect();
+            let xd: Vec<Vec<f64>> = nodes.iter().map(|x| x[n..].to_vec()).collect();
+            problem.nlp.set_guess_from_nodes(&xc, &xd);
+            for (s, &v) in problem.nlp.params().to_vec().iter().zip(&self.p_hat) {
+                problem.nlp.set_value(*s, v);
+            }
+            StartPoint::Cold
+        };
+        let mut control = SolveControl::new();
+        if let Some(d) = self.settings.deadline {
+            control = control.deadline(started + d);
+        }
+        let sol = nlp::solve(&mut problem.nlp, &options, &start, control)?;
+        let accepted = sol.status.is_success() && sol.x.iter().all(|v| v.is_finite());
+        let (x_new, nodes) = if accepted {
+            let nodes: Vec<Vec<f64>> = (0..=intervals)
+                .map(|l| problem.nlp.values(&problem.node_states(l), &sol.x))
+                .collect();
+            self.p_hat = problem.nlp.values(problem.nlp.params(), &sol.x);
+            self.warm = (intervals == self.settings.horizon).then(|| sol.warm_start());
+            (nodes[intervals].clone(), nodes)
+        } else {
+            // Keep p̂; the state is the one-step prediction (or the filled measurement).
+            self.warm = None;
+            let mut nodes: Vec<Vec<f64>> = (0..intervals)
+                .map(|l| {
+                    (start_sample + l)
+                        .checked_sub(self.prev_start)
+                        .and_then(|i| self.prev_nodes.get(i))
+                        .cloned()
+                        .unwrap_or_else(|| fill_missing(&self.window.node(l).y, None, n))
+                })
+                .collect();
+            nodes.push(guess_new.clone());
+            (guess_new, nodes)
+        };
+        self.prev_nodes = nodes;
+        self.prev_start = start_sample;
+        Ok(MheEstimate {
+            sample,
+            xc: x_new[..n].to_vec(),
+            xd: x_new[n..].to_vec(),
+            params: self.p_hat.clone(),
+            status: Some(sol.status),
+            accepted,
+            iterations: sol.iterations,
+            wall_time: started.elapsed(),
+            objective: sol.objective,
+            window: intervals,
+            warm,
+        })
+    }
+
+    /// Loads the window's data, x̄ and p̂ into the NLP of `intervals` intervals.
+    fn load(&mut self, intervals: usize, x_bar: &[f64]) {
+        let n = self.model.n_zones();
+        let s = &self.settings;
+        let groups = self.model.param_groups();
+        let problem = self.problems.get_mut(&intervals).expect("built");
+        let nlp = &mut problem.nlp;
+        for l in 0..=intervals {
+            let node = self.window.node(l);
+            nlp.set_disturbance(l, &node.d);
+            for (st, (&q, &y)) in problem.meas[l].iter().zip(&node.y).enumerate() {
+                if y.is_finite() {
+                    nlp.set_quad_offset(q, -y);
+                    nlp.set_quad_weight(q, s.pv.for_state(st, n));
+                } else {
+                    nlp.set_quad_offset(q, 0.0);
+                    nlp.set_quad_weight(q, 0.0);
+                }
+            }
+            if l < intervals {
+                for (src, &u) in nlp.input(l).to_vec().iter().zip(self.window.input(l)) {
+                    nlp.set_value(*src, u);
+                }
+            }
+        }
+        for (st, (&q, &xb)) in problem.arrival.iter().zip(x_bar).enumerate() {
+            if xb.is_finite() {
+                nlp.set_quad_offset(q, -xb);
+                nlp.set_quad_weight(q, s.px.for_state(st, n));
+            } else {
+                nlp.set_quad_offset(q, 0.0);
+                nlp.set_quad_weight(q, 0.0);
+            }
+        }
+        for (j, (&q, &p)) in problem.param_reg.iter().zip(&self.p_hat).enumerate() {
+            let g = groups[j];
+            let scale = p.abs().max(s.param_floor.get(g));
+            nlp.set_quad_offset(q, -p);
+            nlp.set_quad_weight(q, s.pp.get(g) / (scale * scale));
+        }
+    }
+
+    /// x_{k} predicted from the estimate x_{k−1} with p̂ and the input u_{k−1} (the
+    /// disturbances of the newest window node, i.e. those of k − 1).
+    fn predict(&self, x_prev: &[f64], u: &[f64]) -> Option<Vec<f64>> {
+        let n = self.model.n_zones();
+        let d = &self.window.node(self.window.len() - 1).d;
+        let traj = self
+            .model
+            .simulate(
+                &self.p_hat,
+                &x_prev[..n],
+                &x_prev[n..],
+                &[u],
+                &[d],
+                self.settings.dt_s,
+                PREDICTION_SUBSTEPS,
+            )
+            .ok()?;
+        let mut x = traj.xc[1].clone();
+        x.extend_from_slice(&traj.xd[1]);
+        let (z_lo, z_hi) = self.settings.zone_bounds_c;
+        let (s_lo, s_hi) = self.settings.supply_bounds_c;
+        for (i, v) in x.iter_mut().enumerate() {
+            *v = if i < n {
+                v.clamp(z_lo, z_hi)
+            } else {
+                v.clamp(s_lo, s_hi)
+            };
+        }
+        Some(x)
+    }
+}
+
+/// The measurement with its missing entries taken from `fallback`, or, without one, from
+/// the mean of the measured states of the same group (T_sh from T_sc, then 20 °C).
+fn fill_missing(y: &[f64], fallback: Option<&[f64]>, n: usize) -> Vec<f64> {
+    let mean = |v: &[f64]| {
+        let f: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+        (!f.is_empty()).then(|| f.iter().sum::<f64>() / f.len() as f64)
+    };
+    let zone_mean = mean(&y[..n]).unwrap_or(20.0);
+    let sh_mean = mean(&y[n + 1..]);
+    let t_sc = if y[n].is_finite() {
+        y[n]
+    } else {
+        sh_mean.unwrap_or(20.0)
+    };
+    let sh_fill = sh_mean.unwrap_or(t_sc);
+    y.iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            if v.is_finite() {
+                v
+            } else if let Some(f) = fallback {
+                f[i]
+            } else if i < n {
+                zone_mean
+            } else if i == n {
+                t_sc
+            } else {
+                sh_fill
+            }
+        })
+        .collect()
+}
+
+fn check_len(what: &'static str, v: &[f64], want: usize) -> Result<(), MheError> {
+    if v.len() == want {
+        Ok(())
+    } else {
+        Err(MheError::Shape {
+            what,
+            got: v.len(),
+            want,
+        })
+    }
+}
+
+fn check_finite(what: &'static str, v: &[f64]) -> Result<(), MheError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(MheError::NotFinite {
+            what,
+            index,
+            value: v[index],
+        }),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,129 @@
+//! The MHE's NLP over the generic transcription (DESIGN.md §7), for one window length.
+//!
+//! min ‖x_0 − x̄‖²_Px + Σ_j Pp_j ((p_j − p̂_j)/s_j)² + Σ_{l=0..M} ‖y_l − x_l‖²_Pv
+//!     + Σ_{l=0..M−1} ‖w_l‖²_Pw
+//! s.t. the model with additive noise w_l on every state at each interval end,
+//!      zone 5-45 °C (nodes and collocation points), supply 0-60 °C (nodes),
+//!      T_sc,l ≤ T_mix,l and T_sc,l ≤ T_sh,i,l at every node, the parameter bounds of §7.
+//!
+//! Every term is a quadratic objective term, a linear row or a routed model output; the data
+//! that change from sample to sample (measurements, x̄, p̂, inputs, disturbances) are
+//! offsets, weights and fixed values set without rebuilding.
+
+use super::settings::MheSettings;
+use crate::model::{HvacOutputs, LearnedModel};
+use crate::transcription::{
+    CollocationNlp, Freedom, OcpBuilder, OcpSpec, QuadId, Src, TranscriptionError,
+};
+
+/// The MHE's NLP for a window of `intervals` intervals, with handles to its data.
+pub struct MheProblem {
+    /// The transcribed NLP.
+    pub nlp: CollocationNlp,
+    /// Window length in intervals (the number of nodes is one more).
+    pub intervals: usize,
+    /// Zone count n.
+    pub n_zones: usize,
+    /// Measurement terms `meas[l][s]` of node l and state s of x = [T_z, T_sc, T_sh].
+    pub meas: Vec<Vec<QuadId>>,
+    /// Arrival-cost terms of the first node's states.
+    pub arrival: Vec<QuadId>,
+    /// Parameter-regularisation terms, one per parameter.
+    pub param_reg: Vec<QuadId>,
+}
+
+impl MheProblem {
+    /// Builds the NLP for `model` and a window of `intervals` intervals.
+    pub fn new(
+        model: &LearnedModel,
+        settings: &MheSettings,
+        intervals: usize,
+    ) -> Result<Self, TranscriptionError> {
+        let n = model.n_zones();
+        let spec = OcpSpec {
+            intervals,
+            dt_s: settings.dt_s,
+            degree: settings.degree,
+            initial_state: Freedom::Free,
+            inputs: Freedom::Fixed,
+            parameters: Freedom::Free,
+            process_noise: true,
+        };
+        let mut b = OcpBuilder::new(model, spec)?;
+        let inf = f64::INFINITY;
+        let (z_lo, z_hi) = settings.zone_bounds_c;
+        let (s_lo, s_hi) = settings.supply_bounds_c;
+        for i in 0..n {
+            b.set_xc_bounds_everywhere(i, z_lo, z_hi);
+        }
+        let mut meas = Vec::with_capacity(intervals + 1);
+        for l in 0..=intervals {
+            let x = node_states(&b, l);
+            for &s in &x[n..] {
+                b.set_bounds(s, s_lo, s_hi);
+            }
+            meas.push(
+                x.iter()
+                    .enumerate()
+                    .map(|(s, &src)| {
+                        b.add_objective_quadratic(&[(src, 1.0)], 0.0, settings.pv.for_state(s, n))
+                    })
+                    .collect(),
+            );
+            // T_sc ≤ T_mix (paper 5e) through the output map, T_sc ≤ T_sh,i (5f) linear.
+            let e = b.add_outputs(l);
+            let r = b.add_row(&[], -inf, 0.0, Some((l, "t_mix", 0)));
+            b.route_to_row(e, HvacOutputs::T_SC, r, 1.0);
+            b.route_to_row(e, HvacOutputs::T_MIX, r, -1.0);
+            for i in 0..n {
+                b.add_row(
+                    &[(x[n + 1 + i], 1.0), (x[n], -1.0)],
+                    0.0,
+                    inf,
+                    Some((l, "t_sh_lo", i)),
+                );
+            }
+        }
+        let x0 = node_states(&b, 0);
+        let arrival = x0
+            .iter()
+            .enumerate()
+            .map(|(s, &src)| {
+                b.add_objective_quadratic(&[(src, 1.0)], 0.0, settings.px.for_state(s, n))
+            })
+            .collect();
+        for k in 0..intervals {
+            for (s, &w) in b.noise(k).to_vec().iter().enumerate() {
+                b.add_objective_quadratic(&[(Src::Var(w), 1.0)], 0.0, settings.pw.for_state(s, n));
+            }
+        }
+        let (p_lo, p_hi) = model.param_bounds();
+        let params = b.params().to_vec();
+        let mut param_reg = Vec::with_capacity(params.len());
+        for (j, &src) in params.iter().enumerate() {
+            b.set_bounds(src, p_lo[j], p_hi[j]);
+            param_reg.push(b.add_objective_quadratic(&[(src, 1.0)], 0.0, 0.0));
+        }
+        Ok(Self {
+            nlp: b.build(),
+            intervals,
+            n_zones: n,
+            meas,
+            arrival,
+            param_reg,
+        })
+    }
+
+    /// The 2n + 1 state sources of node l, x = [T_z (n), T_sc, T_sh (n)].
+    pub fn node_states(&self, l: usize) -> Vec<Src> {
+        let mut x = self.nlp.xc_node(l).to_vec();
+        x.extend_from_slice(self.nlp.xd_node(l));
+        x
+    }
+}
+
+fn node_states(b: &OcpBuilder, l: usize) -> Vec<Src> {
+    let mut x = b.xc_node(l).to_vec();
+    x.extend_from_slice(b.xd_node(l));
+    x
+}

@@ -1,0 +1,313 @@
+//! Typed settings of the moving horizon estimator (DESIGN.md §7), with a builder.
+//!
+//! # Tuning (the defaults)
+//!
+//! The weights are inverse variances in K⁻² (states) or per squared relative change
+//! (parameters). They were chosen on identification data only (office5 plant, embedded
+//! June weather, 1-2 June, multisine excitation, parameter seeds 1-3), never on the control
+//! week, by this procedure:
+//!
+//! 1. Pv = 1/σ_v² = 25 K⁻² from the sensor noise σ_v = 0.2 K (not tuned).
+//! 2. Pw per state group from the one-step prediction residuals of a converged model:
+//!    the zone model misses the plant's thermal-mass node and Q_other (residual std per
+//!    sample ≈ 0.1-0.2 K), the cooling map is close to exact (≈ 0.07 K) and the reheat
+//!    maps see PI-loop transients they cannot represent (≈ 0.5 K): Pw ≈ 1/std², rounded,
+//!    gives 30 (zones), 200 (T_sc), 4 (T_sh).
+//! 3. Px = 10: the arrival cost should be weaker than the M + 1 measurements it summarises
+//!    (a posterior std of ~0.3 K), so the window can correct a poor first state.
+//! 4. Pp per group and the floors s_j were scanned (factors of 10) for the convergence step
+//!    and the last-half-day 4-hour RMSE; C 1, U 100, A 1, NN 100 were best or within noise
+//!    of the best and kept. See the report of `examples/identify.rs` for the numbers.
+//!
+//! Floors of the relative scale s_j = max(|p̂_j|, floor_j): C 1 MJ/K (the lower end of its
+//! random initialisation; a zone air node is 2-16 MJ/K), U 0.01 kW/K (a corner partition
+//! is about 0.02 kW/K), A 1 m², network weights 1 (weights are O(1); the floor keeps a
+//! weight near zero from being pinned by a huge relative weight).
+
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::learned::ParamGroup;
+use crate::nlp::IpoptOptions;
+
+/// One value per state group: zone temperatures, cooling supply T_sc, reheat supplies T_sh.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StateWeights {
+    /// Zone temperatures T_z,i.
+    pub zone: f64,
+    /// Cooling-coil supply temperature T_sc.
+    pub t_sc: f64,
+    /// Reheat supply temperatures T_sh,i.
+    pub t_sh: f64,
+}
+
+impl StateWeights {
+    /// The same value for every group.
+    pub fn uniform(v: f64) -> Self {
+        Self {
+            zone: v,
+            t_sc: v,
+            t_sh: v,
+        }
+    }
+
+    /// The value for state index `s` of x = [T_z (n), T_sc, T_sh (n)].
+    pub fn for_state(&self, s: usize, n_zones: usize) -> f64 {
+        if s < n_zones {
+            self.zone
+        } else if s == n_zones {
+            self.t_sc
+        } else {
+            self.t_sh
+        }
+    }
+
+    fn values(&self) -> [f64; 3] {
+        [self.zone, self.t_sc, self.t_sh]
+    }
+}
+
+/// One value per parameter group (capacitances, conductances, apertures, network weights).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GroupValues {
+    /// Zone capacitances C_i.
+    pub capacitance: f64,
+    /// Partition and ambient conductances U.
+    pub conductance: f64,
+    /// Solar apertures A_i.
+    pub aperture: f64,
+    /// Network weights.
+    pub network: f64,
+}
+
+impl GroupValues {
+    /// The value of a group.
+    pub fn get(&self, g: ParamGroup) -> f64 {
+        match g {
+            ParamGroup::Capacitance => self.capacitance,
+            ParamGroup::Conductance => self.conductance,
+            ParamGroup::Aperture => self.aperture,
+            ParamGroup::Network => self.network,
+        }
+    }
+
+    fn values(&self) -> [f64; 4] {
+        [
+            self.capacitance,
+            self.conductance,
+            self.aperture,
+            self.network,
+        ]
+    }
+}
+
+/// Settings of the MHE. Defaults: DESIGN.md §7, tuned as described in the module docs.
+#[derive(Debug, Clone)]
+pub struct MheSettings {
+    /// Window length M in intervals (M + 1 measurement times).
+    pub horizon: usize,
+    /// Radau collocation degree d.
+    pub degree: usize,
+    /// Sample time Δt, s.
+    pub dt_s: f64,
+    /// Measurement weights Pv, K⁻².
+    pub pv: StateWeights,
+    /// Arrival-cost weights Px on the window's first state, K⁻².
+    pub px: StateWeights,
+    /// Process-noise weights Pw, K⁻².
+    pub pw: StateWeights,
+    /// Relative parameter-regularisation weights Pp per group.
+    pub pp: GroupValues,
+    /// Floors of the relative scale s_j = max(|p̂_j|, floor_j), in each group's unit.
+    pub param_floor: GroupValues,
+    /// Physical bounds of the zone temperatures, °C (at nodes and collocation points).
+    pub zone_bounds_c: (f64, f64),
+    /// Physical bounds of the supply temperatures T_sc, T_sh, °C.
+    pub supply_bounds_c: (f64, f64),
+    /// Start each full-window solve from the shifted previous solution.
+    pub warm_start: bool,
+    /// Barrier parameter of warm starts.
+    pub warm_mu_init: f64,
+    /// Wall-clock limit of one solve; a solve past it keeps the previous estimate.
+    pub deadline: Option<Duration>,
+    /// Ipopt options for every solve.
+    pub ipopt: IpoptOptions,
+}
+
+impl Default for MheSettings {
+    fn default() -> Self {
+        Self {
+            horizon: 24,
+            degree: 4,
+            dt_s: 300.0,
+            pv: StateWeights::uniform(25.0),
+            px: StateWeights::uniform(10.0),
+            pw: StateWeights {
+                zone: 30.0,
+                t_sc: 200.0,
+                t_sh: 4.0,
+            },
+            pp: GroupValues {
+                capacitance: 1.0,
+                conductance: 100.0,
+                aperture: 1.0,
+                network: 100.0,
+            },
+            param_floor: GroupValues {
+                capacitance: 1.0,
+                conductance: 0.01,
+                aperture: 1.0,
+                network: 1.0,
+            },
+            zone_bounds_c: (5.0, 45.0),
+            supply_bounds_c: (0.0, 60.0),
+            warm_start: true,
+            warm_mu_init: 1e-4,
+            deadline: None,
+            ipopt: IpoptOptions::new().tol(1e-6).max_iter(300),
+        }
+    }
+}
+
+/// A setting that cannot work.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SettingsError {
+    /// A number is out of its range.
+    #[error("MHE setting `{field}` = {value}: {reason}")]
+    Value {
+        /// Field name.
+        field: &'static str,
+        /// The value.
+        value: f64,
+        /// What is wrong.
+        reason: &'static str,
+    },
+}
+
+impl MheSettings {
+    /// Starts from the defaults.
+    pub fn builder() -> Self {
+        Self::default()
+    }
+    /// Sets the window length M.
+    pub fn horizon(mut self, m: usize) -> Self {
+        self.horizon = m;
+        self
+    }
+    /// Sets the collocation degree d.
+    pub fn degree(mut self, d: usize) -> Self {
+        self.degree = d;
+        self
+    }
+    /// Sets the sample time Δt in seconds.
+    pub fn dt_s(mut self, dt_s: f64) -> Self {
+        self.dt_s = dt_s;
+        self
+    }
+    /// Sets the measurement weights Pv.
+    pub fn measurement_weights(mut self, pv: StateWeights) -> Self {
+        self.pv = pv;
+        self
+    }
+    /// Sets the arrival-cost weights Px.
+    pub fn arrival_weights(mut self, px: StateWeights) -> Self {
+        self.px = px;
+        self
+    }
+    /// Sets the process-noise weights Pw.
+    pub fn noise_weights(mut self, pw: StateWeights) -> Self {
+        self.pw = pw;
+        self
+    }
+    /// Sets the parameter-regularisation weights Pp.
+    pub fn param_weights(mut self, pp: GroupValues) -> Self {
+        self.pp = pp;
+        self
+    }
+    /// Sets the floors of the relative parameter scale.
+    pub fn param_floors(mut self, floors: GroupValues) -> Self {
+        self.param_floor = floors;
+        self
+    }
+    /// Turns warm starts on or off.
+    pub fn warm_start(mut self, on: bool) -> Self {
+        self.warm_start = on;
+        self
+    }
+    /// Sets the warm-start barrier parameter.
+    pub fn warm_mu_init(mut self, mu: f64) -> Self {
+        self.warm_mu_init = mu;
+        self
+    }
+    /// Sets a wall-clock deadline per solve.
+    pub fn deadline(mut self, d: Option<Duration>) -> Self {
+        self.deadline = d;
+        self
+    }
+    /// Replaces the Ipopt options.
+    pub fn ipopt(mut self, options: IpoptOptions) -> Self {
+        self.ipopt = options;
+        self
+    }
+
+    /// Checks every number (the transcription checks M ≥ 1 and the degree again).
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let bad = |field, value, reason| {
+            Err(SettingsError::Value {
+                field,
+                value,
+                reason,
+            })
+        };
+        if self.horizon == 0 {
+            return bad("horizon", 0.0, "must be at least 1");
+        }
+        if !(1..=5).contains(&self.degree) {
+            return bad("degree", self.degree as f64, "must be 1-5");
+        }
+        if !(self.dt_s.is_finite() && self.dt_s > 0.0) {
+            return bad("dt_s", self.dt_s, "must be finite and > 0");
+        }
+        for (field, vals) in [
+            ("pv", self.pv.values()),
+            ("px", self.px.values()),
+            ("pw", self.pw.values()),
+        ] {
+            if let Some(&v) = vals.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+                return bad(field, v, "weights must be finite and >= 0");
+            }
+        }
+        if let Some(&v) = self.pw.values().iter().find(|v| **v <= 0.0) {
+            return bad("pw", v, "process-noise weights must be > 0");
+        }
+        if let Some(&v) = self
+            .pp
+            .values()
+            .iter()
+            .find(|v| !(v.is_finite() && **v >= 0.0))
+        {
+            return bad("pp", v, "weights must be finite and >= 0");
+        }
+        if let Some(&v) = self
+            .param_floor
+            .values()
+            .iter()
+            .find(|v| !(v.is_finite() && **v > 0.0))
+        {
+            return bad("param_floor", v, "floors must be finite and > 0");
+        }
+        for (field, (lo, hi)) in [
+            ("zone_bounds_c", self.zone_bounds_c),
+            ("supply_bounds_c", self.supply_bounds_c),
+        ] {
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return bad(field, lo, "must be a finite range lo < hi");
+            }
+        }
+        if !(self.warm_mu_init.is_finite() && self.warm_mu_init > 0.0) {
+            return bad("warm_mu_init", self.warm_mu_init, "must be finite and > 0");
+        }
+        Ok(())
+    }
+}
