@@ -134,6 +134,10 @@ pub struct StartRmse {
     pub start: usize,
     /// Zones and T_sc together, K.
     pub zones_t_sc: f64,
+    /// Zones only, K.
+    pub zones: f64,
+    /// T_sc only, K.
+    pub t_sc: f64,
     /// Reheat supplies, K.
     pub t_sh: f64,
 }
@@ -321,6 +325,8 @@ pub fn run_identification(
             .map(|r| StartRmse {
                 start: r.start,
                 zones_t_sc: r.rmse_zones_t_sc_k,
+                zones: r.rmse_zones_k,
+                t_sc: r.rmse_t_sc_k,
                 t_sh: r.rmse_t_sh_k,
             })
             .collect(),

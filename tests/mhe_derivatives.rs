@@ -1,0 +1,120 @@
+//! The MHE's NLP against finite differences (full size, every form) and Ipopt's own
+//! derivative checker (a small window).
+
+mod mhe_support;
+
+use lbmpc::mhe::{MheProblem, MheSettings};
+use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
+use lbmpc::nlp::{
+    check_derivatives, ipopt_derivative_test, FdSettings, IpoptDerivativeTest, IpoptOptions, Nlp,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// An MHE problem loaded with plausible data: disturbances, inputs, measurements, x̄ and
+/// p̂ terms with non-zero weights, started from noisy node values and random parameters.
+fn loaded_problem(
+    model: &LearnedModel,
+    intervals: usize,
+    seed: u64,
+) -> (MheProblem, Vec<f64>, Vec<f64>) {
+    let settings = MheSettings::default();
+    let mut p = MheProblem::new(model, &settings, intervals).expect("builds");
+    let n = model.n_zones();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut xc = Vec::new();
+    let mut xd = Vec::new();
+    for l in 0..=intervals {
+        let mut d = vec![
+            28.0 + rng.random_range(-2.0..2.0),
+            rng.random_range(0.0..800.0),
+        ];
+        d.extend((0..n).map(|_| rng.random_range(0.0..20_000.0)));
+        p.nlp.set_disturbance(l, &d);
+        xc.push(
+            (0..n)
+                .map(|_| rng.random_range(20.0..25.0))
+                .collect::<Vec<_>>(),
+        );
+        let t_sc = rng.random_range(12.0..18.0);
+        let mut xdl = vec![t_sc];
+        xdl.extend((0..n).map(|_| t_sc + rng.random_range(0.0..8.0)));
+        xd.push(xdl);
+        for (s, &q) in p.meas[l].iter().enumerate() {
+            let v = if s < n { xc[l][s] } else { xd[l][s - n] };
+            p.nlp.set_quad_offset(q, -(v + rng.random_range(-0.3..0.3)));
+        }
+        if l < intervals {
+            for src in p.nlp.input(l).to_vec() {
+                p.nlp.set_value(src, rng.random_range(12.0..24.0));
+            }
+        }
+    }
+    for &q in &p.arrival {
+        p.nlp.set_quad_offset(q, -22.0);
+    }
+    let p0 = model.random_params(seed);
+    for (j, (&q, src)) in p.param_reg.iter().zip(p.nlp.params().to_vec()).enumerate() {
+        p.nlp.set_quad_offset(q, -p0[j] * 1.1);
+        p.nlp.set_quad_weight(q, 1.0 + j as f64 * 0.01);
+        p.nlp.set_value(src, p0[j]);
+    }
+    p.nlp.set_guess_from_nodes(&xc, &xd);
+    for (src, &v) in p.nlp.params().to_vec().iter().zip(&p0) {
+        p.nlp.set_value(*src, v);
+    }
+    let x: Vec<f64> = p
+        .nlp
+        .initial_point()
+        .iter()
+        .map(|v| v + rng.random_range(-0.05..0.05))
+        .collect();
+    let lambda: Vec<f64> = (0..p.nlp.n_rows())
+        .map(|_| rng.random_range(-1.0..1.0))
+        .collect();
+    (p, x, lambda)
+}
+
+#[test]
+fn full_size_mhe_derivatives_match_finite_differences() {
+    for (seed, form) in [
+        (1, MapForm::Bounded),
+        (2, MapForm::ZoneAware),
+        (3, MapForm::Paper),
+    ] {
+        let model = mhe_support::office5_model(form);
+        let (mut p, x, lambda) = loaded_problem(&model, 24, seed);
+        assert_eq!(p.intervals, 24);
+        assert!(
+            p.nlp.n_vars() > 1000,
+            "full size: {} variables",
+            p.nlp.n_vars()
+        );
+        for obj_factor in [1.0, 0.3] {
+            let r = check_derivatives(&mut p.nlp, &x, obj_factor, &lambda, &FdSettings::default())
+                .expect("check runs");
+            assert!(r.ok(1e-6, 1e-4), "{form:?}, σ {obj_factor}:\n{r}");
+            assert!(r.jacobian.compared > 0 && r.hessian.compared > 0);
+        }
+    }
+}
+
+#[test]
+fn ipopt_derivative_checker_accepts_a_small_window() {
+    // Ipopt's checker is slow on hundreds of variables (second order, forward
+    // differences): two zones with one partition, M = 3.
+    for (seed, form) in [(4, MapForm::Bounded), (5, MapForm::Paper)] {
+        let mut spec = LearnedModelSpec::new(2, vec![(0, 1)], vec![1.0, 1.5], 0.3);
+        spec.form = form;
+        let model = LearnedModel::new(spec).expect("valid");
+        let (mut p, x, _) = loaded_problem(&model, 3, seed);
+        let report = ipopt_derivative_test(
+            &mut p.nlp,
+            &x,
+            &IpoptOptions::new(),
+            &IpoptDerivativeTest::default(),
+        )
+        .expect("derivative test runs");
+        assert_eq!(report.errors, 0, "{form:?}: {:#?}", report.flagged);
+    }
+}
