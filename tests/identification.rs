@@ -1,0 +1,162 @@
+//! The identification loop and its metrics: convergence on the learned model itself
+//! (known parameters), the five-fold RMSE drop on the real plant, and the metric helpers.
+
+mod mhe_support;
+
+use lbmpc::building::Building;
+use lbmpc::excitation::Multisine;
+use lbmpc::identification::{
+    convergence_step, reference_params, residual_stats, run_identification, solve_stats, warm_up,
+    BuildingPlant, IdentificationConfig, PredictionRecord,
+};
+use lbmpc::mhe::{MheSettings, MovingHorizonEstimator};
+use lbmpc::model::MapForm;
+use lbmpc::plant::SimulatorConfig;
+use lbmpc::weather::Weather;
+
+#[test]
+fn convergence_step_is_the_first_start_of_a_long_enough_run_below_threshold() {
+    let r = [2.0, 0.5, 0.5, 0.9, 0.5, 0.5, 0.5, f64::NAN, 0.1];
+    assert_eq!(convergence_step(&r, 0.75, 3), Some(4));
+    assert_eq!(convergence_step(&r, 0.75, 4), None);
+    assert_eq!(convergence_step(&r, 1.0, 4), Some(1));
+    assert_eq!(convergence_step(&[], 1.0, 1), None);
+}
+
+#[test]
+fn solve_stats_use_nearest_rank_percentiles() {
+    let solves: Vec<(f64, usize, bool)> = (1..=20).map(|i| (i as f64, i, i != 7)).collect();
+    let s = solve_stats(&solves);
+    assert_eq!((s.solves, s.failures), (20, 1));
+    assert_eq!((s.median_ms, s.p95_ms, s.max_ms), (10.0, 19.0, 20.0));
+    assert_eq!((s.iterations_median, s.iterations_max), (10.0, 20));
+}
+
+#[test]
+fn residual_stats_average_over_starts_and_skip_failed_ones() {
+    // One zone: states [T_z, T_sc, T_sh]; two horizon steps.
+    let rec = |start: usize, v: f64| PredictionRecord {
+        start,
+        residuals: vec![vec![v, -v, 2.0 * v], vec![2.0 * v, 0.0, v]],
+        rmse_zones_t_sc_k: 0.0,
+        rmse_zones_k: 0.0,
+        rmse_t_sc_k: 0.0,
+        rmse_t_sh_k: 0.0,
+    };
+    let mut bad = rec(3, 1.0);
+    bad.residuals[1][0] = f64::NAN;
+    let records = vec![rec(0, 9.0), rec(1, 1.0), rec(2, 3.0), bad];
+    let (rmse, out) = residual_stats(&records, 1, 1, 2);
+    assert_eq!(
+        (rmse.starts, rmse.failed_starts, rmse.from_start),
+        (2, 1, 1)
+    );
+    // Zone residuals at step 1: 1 and 3 → mean 2, std 1; at step 2: 2 and 6.
+    assert_eq!(out[0].name, "T_z[0]");
+    assert!((out[0].mean[0] - 2.0).abs() < 1e-12 && (out[0].std[0] - 1.0).abs() < 1e-12);
+    assert!((out[0].mean[1] - 4.0).abs() < 1e-12 && (out[0].std[1] - 2.0).abs() < 1e-12);
+    assert_eq!(out[1].name, "T_sc");
+    // Step 1 over zones and T_sc: values 1, −1, 3, −3 → RMSE √5.
+    assert!((rmse.by_horizon[0] - 5f64.sqrt()).abs() < 1e-12);
+    assert!((rmse.t_sh - ((4.0 + 36.0 + 1.0 + 9.0) / 4f64).sqrt()).abs() < 1e-12);
+}
+
+/// Mean of the 4-hour RMSEs of the starts in `range`.
+fn mean_rmse(
+    r: &lbmpc::identification::IdentificationReport,
+    range: std::ops::Range<usize>,
+) -> f64 {
+    let v: Vec<f64> = r.rmse_by_start[range]
+        .iter()
+        .map(|s| s.zones_t_sc)
+        .collect();
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+#[test]
+fn one_day_on_the_real_plant_cuts_the_prediction_rmse_five_fold() {
+    let building = Building::office5();
+    let model = mhe_support::office5_model(MapForm::Bounded);
+    let excitation = Multisine::new(5, 11);
+    let t0 = mhe_support::june_1() - 12.0 * 3600.0;
+    let config = SimulatorConfig {
+        seed: 7,
+        ..SimulatorConfig::default()
+    };
+    let mut plant = BuildingPlant::new(&building, Weather::embedded_june_miami(), config, t0, 23.0)
+        .expect("plant");
+    warm_up(&mut plant, &excitation, 144).expect("warm-up");
+    let p0 = model.random_params(1);
+    let mut mhe = MovingHorizonEstimator::new(model, MheSettings::default(), p0).expect("mhe");
+    let run = run_identification(
+        &mut plant,
+        &excitation,
+        &mut mhe,
+        &IdentificationConfig {
+            samples: 288 + 48,
+            record_samples: false,
+            ..IdentificationConfig::default()
+        },
+    )
+    .expect("runs");
+    let r = &run.report;
+    assert_eq!(r.rmse_by_start.len(), 288);
+    let at_start = r.rmse_by_start[0].zones_t_sc;
+    let after_day = mean_rmse(r, 264..288);
+    println!("4-hour RMSE: {at_start:.2} K at the random start, {after_day:.3} K after one day");
+    println!("MHE: {:?}", r.mhe);
+    assert!(at_start > 5.0 * after_day, "{at_start} vs {after_day}");
+    assert!(after_day < 1.5, "{after_day}");
+    assert_eq!(r.mhe.failures, 0);
+    assert_eq!(r.prediction_rmse_k.by_horizon.len(), 48);
+    let json = serde_json::to_value(r).expect("serialises");
+    assert!(json.get("convergence_step").is_some());
+    assert!(
+        json["prediction_rmse_k"]["by_horizon"]
+            .as_array()
+            .map(Vec::len)
+            == Some(48)
+    );
+}
+
+#[test]
+fn on_the_learned_model_itself_the_mhe_converges_and_finds_the_capacitances() {
+    // The plant is the learned model with known (reference) parameters, noise σ 0.2 K.
+    // One day here; the two-day claim (4-hour RMSE below 0.2 K) is measured with
+    // `examples/identify.rs --learned-plant` (see the report).
+    let model = mhe_support::office5_model(MapForm::Bounded);
+    let mut plant = mhe_support::learned_plant(&model, 3);
+    let excitation = Multisine::new(5, 11);
+    let p0 = model.random_params(1);
+    let p_true = reference_params(&model, &Building::office5()).expect("reference");
+    let mut mhe =
+        MovingHorizonEstimator::new(model.clone(), MheSettings::default(), p0).expect("mhe");
+    let run = run_identification(
+        &mut plant,
+        &excitation,
+        &mut mhe,
+        &IdentificationConfig {
+            samples: 288 + 48,
+            convergence_threshold_k: 0.2,
+            record_samples: false,
+            ..IdentificationConfig::default()
+        },
+    )
+    .expect("runs");
+    let r = &run.report;
+    let at_start = r.rmse_by_start[0].zones_t_sc;
+    let late = mean_rmse(r, 240..288);
+    println!(
+        "learned plant: 4-hour RMSE {at_start:.2} K at the start, {late:.3} K over starts 240-288"
+    );
+    assert!(late < 0.4, "{late}");
+    let l = model.layout();
+    let c_hat = &r.final_params[l.c_mj_per_k..l.c_mj_per_k + 5];
+    let c_true = &p_true[l.c_mj_per_k..l.c_mj_per_k + 5];
+    println!("C estimated {c_hat:?}, true {c_true:?}");
+    for (i, (e, t)) in c_hat.iter().zip(c_true).enumerate() {
+        assert!(e / t > 0.5 && e / t < 2.0, "C[{i}]: {e} vs {t}");
+    }
+    let (sum_e, sum_t): (f64, f64) = (c_hat.iter().sum(), c_true.iter().sum());
+    assert!((sum_e / sum_t - 1.0).abs() < 0.3, "ΣC {sum_e} vs {sum_t}");
+}
