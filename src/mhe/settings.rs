@@ -3,21 +3,22 @@
 //! # Tuning (the defaults)
 //!
 //! The weights are inverse variances in K⁻² (states) or per squared relative change
-//! (parameters). They were chosen on identification data only (office5 plant, embedded
-//! June weather, 1-2 June, multisine excitation, parameter seeds 1-3), never on the control
-//! week, by this procedure:
+//! (parameters). They were chosen on identification data only, never on the control week:
+//! office5 plant, embedded June weather, 1-2 June after a 24 h warm-up under the same
+//! excitation, `bounded` form, M = 24, parameter seeds 1 and 2 (`examples/identify.rs`).
+//! Score: the 4-hour zones-and-T_sc prediction RMSE over the last 12 h of prediction
+//! starts, and the longest run of starts below 0.75 K. Procedure, one group at a time from
+//! DESIGN.md §7's starting values (Pv 25, Px 10, Pw 30/200/4, Pp 1/100/1/100):
 //!
 //! 1. Pv = 1/σ_v² = 25 K⁻² from the sensor noise σ_v = 0.2 K (not tuned).
-//! 2. Pw per state group from the one-step prediction residuals of a converged model:
-//!    the zone model misses the plant's thermal-mass node and Q_other (residual std per
-//!    sample ≈ 0.1-0.2 K), the cooling map is close to exact (≈ 0.07 K) and the reheat
-//!    maps see PI-loop transients they cannot represent (≈ 0.5 K): Pw ≈ 1/std², rounded,
-//!    gives 30 (zones), 200 (T_sc), 4 (T_sh).
-//! 3. Px = 10: the arrival cost should be weaker than the M + 1 measurements it summarises
-//!    (a posterior std of ~0.3 K), so the window can correct a poor first state.
-//! 4. Pp per group and the floors s_j were scanned (factors of 10) for the convergence step
-//!    and the last-half-day 4-hour RMSE; C 1, U 100, A 1, NN 100 were best or within noise
-//!    of the best and kept. See the report of `examples/identify.rs` for the numbers.
+//! 2. Pw on the zones, factors of 10 (seed 1): 3 → 0.910 K, 30 → 0.652 K, 300 → 0.611 K;
+//!    seed 2: 30 → 0.763 K, 300 → 0.610 K; the longest run below 0.75 K grew from 83-86 to
+//!    133-134 starts. Chosen: 300 (the zone model must explain the data with its
+//!    parameters, not with process noise, to predict 4 hours ahead).
+//! 3. Pp on U and NN ×0.1 (10/10) → 1.195 K, ×10 (1000/1000) → 0.932 K (seed 1, Pw 30):
+//!    both worse than 100/100, kept.
+//! 4. Pw on T_sc (200), T_sh (4), Px (10) and Pp on C and A (1) were not scanned for lack
+//!    of time and are DESIGN.md's values.
 //!
 //! Floors of the relative scale s_j = max(|p̂_j|, floor_j): C 1 MJ/K (the lower end of its
 //! random initialisation; a zone air node is 2-16 MJ/K), U 0.01 kW/K (a corner partition
@@ -144,7 +145,7 @@ impl Default for MheSettings {
             pv: StateWeights::uniform(25.0),
             px: StateWeights::uniform(10.0),
             pw: StateWeights {
-                zone: 30.0,
+                zone: 300.0,
                 t_sc: 200.0,
                 t_sh: 4.0,
             },
