@@ -26,7 +26,7 @@ pub fn plant_forecast(view: &ForecastView<'_>) -> MpcForecast {
                 let mut d = vec![view.t_amb_c(l)];
                 d.extend_from_slice(view.facade_w_per_m2(l));
                 d.extend_from_slice(view.q_occ_w(l));
-                d.extend(std::iter::repeat_n(0.0, view.n_zones()));
+                d.resize(d.len() + view.n_zones(), 0.0);
                 d
             })
             .collect(),
