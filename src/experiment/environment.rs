@@ -83,6 +83,16 @@ impl Environment {
         self.schedule
             .internal_gains_into(t_s, &self.params.floor_area_m2, out);
     }
+
+    /// The learned model's disturbance vector d = [T_amb, GHI, Q_occ (n)] at `t_s`.
+    pub fn learned_disturbance(&self, t_s: f64) -> Vec<f64> {
+        let w = self.weather().at(t_s);
+        let mut d = vec![w.t_amb_c, w.ghi_w_per_m2];
+        let mut q = vec![0.0; self.n_zones()];
+        self.internal_gains_into(t_s, &mut q);
+        d.extend(q);
+        d
+    }
 }
 
 impl Disturbance for Environment {

@@ -10,6 +10,7 @@ mod environment;
 mod error;
 mod forecast;
 mod kpi;
+mod lbmpc;
 mod mpc_controller;
 mod precontrol;
 mod progress;
@@ -29,6 +30,7 @@ pub use forecast::{Forecast, ForecastView};
 pub use kpi::{
     discomfort, percentile_sorted, savings_pct, DiscomfortMeter, IterationSpread, SolveLog, Spread,
 };
+pub use lbmpc::{learned_forecast, LbmpcController, LbmpcHandoff, MheIdentification};
 pub use mpc_controller::{comfort_nodes, plant_forecast, ExmpcController};
 pub use precontrol::{PreControl, PreControlOutcome, PreControlSpan, RbcPreControl};
 pub use progress::{Progress, Silent, TerminalBar};

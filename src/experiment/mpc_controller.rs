@@ -11,7 +11,7 @@ use super::{
 use crate::building::Building;
 use crate::controller::RbcKind;
 use crate::mpc::{
-    EconomicMpc, InputSource, ModelKind, MpcForecast, MpcInput, MpcInstance, MpcSettings,
+    EconomicMpc, InputSource, ModelKind, MpcForecast, MpcInput, MpcInstance, MpcSettings, MpcStep,
 };
 use crate::plant::PlantModel;
 
@@ -110,34 +110,45 @@ impl SupervisoryController for ExmpcController {
             inst.write(&path)
                 .map_err(|e| ControllerError::Other(Box::new(e)))?;
         }
-        let stats = SolveStats {
-            wall_ms: step.wall_time.as_secs_f64() * 1e3,
-            iterations: step.iterations,
-            status: format!("{:?}", step.status),
-            warm: step.warm,
-        };
-        let (u, fallback) = match (step.u, step.source) {
-            (Some(u), InputSource::Optimal) => (u, None),
-            (Some(u), InputSource::ShiftedPlan(age)) => (
-                u,
-                Some(format!(
-                    "{:?}: previous plan, {age} sample(s) old",
-                    step.status
-                )),
-            ),
-            _ => {
-                let d = self.fallback.decide(ctx)?;
-                (
-                    d.u,
-                    Some(format!("{:?}: no plan left, RBC input", step.status)),
-                )
-            }
-        };
-        Ok(Decision {
-            u,
-            mpc: Some(stats),
-            mhe: None,
-            fallback,
-        })
+        decision_from_step(step, &mut self.fallback, ctx)
     }
+}
+
+/// The input to apply after an MPC step: its optimal input, the shifted previous plan, or
+/// (with no plan left) the RBC's input; with the solve's statistics and the reason for any
+/// fallback.
+pub(super) fn decision_from_step(
+    step: MpcStep,
+    rbc: &mut RbcController,
+    ctx: &SampleContext<'_>,
+) -> Result<Decision, ControllerError> {
+    let stats = SolveStats {
+        wall_ms: step.wall_time.as_secs_f64() * 1e3,
+        iterations: step.iterations,
+        status: format!("{:?}", step.status),
+        warm: step.warm,
+    };
+    let (u, fallback) = match (step.u, step.source) {
+        (Some(u), InputSource::Optimal) => (u, None),
+        (Some(u), InputSource::ShiftedPlan(age)) => (
+            u,
+            Some(format!(
+                "{:?}: previous plan, {age} sample(s) old",
+                step.status
+            )),
+        ),
+        _ => {
+            let d = rbc.decide(ctx)?;
+            (
+                d.u,
+                Some(format!("{:?}: no plan left, RBC input", step.status)),
+            )
+        }
+    };
+    Ok(Decision {
+        u,
+        mpc: Some(stats),
+        mhe: None,
+        fallback,
+    })
 }

@@ -28,6 +28,8 @@ pub struct PreControlSpan {
     pub dt_s: f64,
     /// Samples per day.
     pub samples_per_day: usize,
+    /// The experiment's seed (random initial parameters, excitation phases).
+    pub seed: u64,
 }
 
 /// What the phase leaves for the control period.

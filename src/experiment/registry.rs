@@ -51,7 +51,7 @@ impl ControllerRegistry {
         }
     }
 
-    /// `rbc` (the paper's rule), `rbc-reset` and `exmpc`, with `lbmpc` marked planned.
+    /// `rbc` (the paper's rule), `rbc-reset`, `exmpc` and `lbmpc`.
     pub fn with_baselines() -> Self {
         let mut r = Self::empty();
         for kind in [RbcKind::Paper, RbcKind::Reset] {
@@ -73,9 +73,14 @@ impl ControllerRegistry {
                 )?) as Box<dyn SupervisoryController>)
             }),
         );
-        r.plan(
+        r.register(
             "lbmpc",
-            "the learning-based MPC is not wired into the runner yet",
+            Box::new(|s: &ControllerSetup<'_>| {
+                Ok(Box::new(super::LbmpcController::new(
+                    s,
+                    crate::mpc::MpcSettings::default(),
+                )?) as Box<dyn SupervisoryController>)
+            }),
         );
         r
     }

@@ -31,11 +31,11 @@ pub struct ExperimentHooks {
 }
 
 impl Default for ExperimentHooks {
-    /// The baselines, no identification phase, silent.
+    /// The baselines and both MPCs, the MHE identification phase, silent.
     fn default() -> Self {
         Self {
             registry: ControllerRegistry::with_baselines(),
-            identification: None,
+            identification: Some(Box::new(super::MheIdentification::default())),
             progress: Box::new(Silent),
         }
     }
@@ -76,6 +76,7 @@ pub fn run_experiment(
         n_samples: cfg.pre_control_days() as usize * samples_per_day,
         dt_s: cfg.dt_s(),
         samples_per_day,
+        seed: cfg.seed,
     };
     let mut warmup;
     let pre: &mut dyn PreControl = match (&mut hooks.identification, cfg.id_days) {

@@ -22,6 +22,7 @@ pub use metrics::{
     convergence_step, prediction_record, residual_stats, solve_stats, OutputResiduals,
     PredictionRecord, PredictionRmse, SolveStats, PREDICTION_SUBSTEPS,
 };
+pub(crate) use plant::states_of;
 pub use plant::{BuildingPlant, IdentificationPlant, LearnedPlant, Site, StateSample};
 pub use reference::reference_params;
 

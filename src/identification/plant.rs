@@ -102,7 +102,7 @@ pub struct BuildingPlant {
     site: Site,
 }
 
-fn states_of(m: &PlantMeasurement) -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn states_of(m: &PlantMeasurement) -> (Vec<f64>, Vec<f64>) {
     let pack = |a: &crate::plant::AirTemperatures| {
         let mut v = a.t_a_c.clone();
         v.push(a.t_sc_c);

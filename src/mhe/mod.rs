@@ -105,6 +105,7 @@ pub enum MheError {
 }
 
 /// The moving horizon estimator with its window, cached NLPs and warm start.
+#[derive(Clone)]
 pub struct MovingHorizonEstimator {
     model: LearnedModel,
     settings: MheSettings,

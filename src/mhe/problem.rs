@@ -17,6 +17,7 @@ use crate::transcription::{
 };
 
 /// The MHE's NLP for a window of `intervals` intervals, with handles to its data.
+#[derive(Clone)]
 pub struct MheProblem {
     /// The transcribed NLP.
     pub nlp: CollocationNlp,

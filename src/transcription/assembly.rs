@@ -64,7 +64,9 @@ struct Slices {
     hess: (usize, usize),
 }
 
-/// A transcribed optimal-control problem; implements `Nlp`.
+/// A transcribed optimal-control problem; implements `Nlp`. Cloning copies the data and
+/// shares the model's maps.
+#[derive(Clone)]
 pub struct CollocationNlp {
     spec: OcpSpec,
     radau: crate::collocation::Radau,
