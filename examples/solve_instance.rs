@@ -115,7 +115,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     }
     if args.check {
         let mut mpc = inst.build_mpc()?;
-        mpc.load(&inst.mpc_input())?;
+        mpc.load_with_cold_guess(&inst.mpc_input())?;
         let nlp = &mut mpc.problem_mut().nlp;
         let x = nlp.initial_point();
         let m = nlp.dims().n_cons;
@@ -140,7 +140,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         let mut short = inst.clone();
         short.truncate_horizon(2);
         let mut mpc2 = short.build_mpc()?;
-        mpc2.load(&short.mpc_input())?;
+        mpc2.load_with_cold_guess(&short.mpc_input())?;
         let nlp2 = &mut mpc2.problem_mut().nlp;
         let x2 = nlp2.initial_point();
         let second = ipopt_derivative_test(

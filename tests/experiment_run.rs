@@ -22,7 +22,7 @@ fn out_dir(name: &str) -> PathBuf {
 fn one_day(name: &str, controllers: &[&str]) -> ExperimentConfig {
     ExperimentConfig {
         controllers: controllers.iter().map(|c| c.to_string()).collect(),
-        id_days: 1,
+        id_days: 0,
         control_days: 1,
         out_dir: out_dir(name),
         ..ExperimentConfig::default()
@@ -59,7 +59,7 @@ fn one_day_rbc_run_writes_a_complete_summary_and_csvs() {
     }
     let sc = &v["scenario"];
     assert_eq!(sc["weather_source"], "embedded typical June, Miami");
-    assert_eq!(sc["id_days"], 1);
+    assert_eq!(sc["id_days"], 0);
     assert_eq!(sc["control_days"], 1);
     assert_eq!(sc["seed"], 1);
     assert_eq!(sc["control_start"], "06-05");
@@ -363,8 +363,8 @@ fn bad_inputs_and_names_are_input_errors_naming_what_is_wrong() {
         e.contains("unknown controller `mpc9`") && e.contains("rbc-reset"),
         "{e}"
     );
-    let e = err(one_day("planned", &["lbmpc"]));
-    assert!(e.contains("`lbmpc` is not available yet"), "{e}");
+    let e = err(one_day("no-identification", &["lbmpc"]));
+    assert!(e.contains("id_days") && e.contains("lbmpc"), "{e}");
     let e = err(ExperimentConfig {
         weather: lbmpc::experiment::WeatherSource::Epw("/nonexistent/x.epw".into()),
         ..one_day("no-epw", &["rbc"])

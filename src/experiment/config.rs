@@ -213,6 +213,13 @@ impl ExperimentConfig {
                 return Err(ExperimentError::config("controllers", name, "listed twice"));
             }
         }
+        if self.id_days == 0 && self.controllers.iter().any(|c| c == "lbmpc") {
+            return Err(ExperimentError::config(
+                "id_days",
+                0,
+                "lbmpc identifies its model first: give at least one identification day",
+            ));
+        }
         if !self.initial_temperature_c.is_finite() {
             return Err(ExperimentError::config(
                 "initial_temperature_c",

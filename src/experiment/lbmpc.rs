@@ -5,13 +5,12 @@
 
 use std::sync::Arc;
 
-use super::mpc_controller::{comfort_nodes, decision_from_step};
+use super::mpc_controller::{comfort_nodes, decision_from_step, RecordedMpc};
 use super::{
     ControllerError, ControllerSetup, Decision, Environment, ExperimentError, ForecastView,
-    InstanceDump, PreControl, PreControlOutcome, PreControlSpan, Progress, RbcController,
-    SampleContext, SolveStats, SupervisoryController,
+    PreControl, PreControlOutcome, PreControlSpan, Progress, RbcController, SampleContext,
+    SolveStats, SupervisoryController,
 };
-use crate::building::Building;
 use crate::controller::RbcKind;
 use crate::excitation::Multisine;
 use crate::identification::{
@@ -19,7 +18,7 @@ use crate::identification::{
 };
 use crate::mhe::{MheSettings, MovingHorizonEstimator};
 use crate::model::{LearnedModel, LearnedModelSpec, MapForm};
-use crate::mpc::{EconomicMpc, ModelKind, MpcForecast, MpcInput, MpcInstance, MpcSettings};
+use crate::mpc::{EconomicMpc, ModelKind, MpcForecast, MpcInput, MpcSettings};
 use crate::plant::Simulator;
 
 /// LBMPC's forecast: the learned model's data vector [T_amb, GHI, Q_occ] at every node.
@@ -173,10 +172,8 @@ impl PreControl for MheIdentification {
 /// The learning-based MPC: MHE estimate and parameters, learned-model economic MPC.
 pub struct LbmpcController {
     mhe: MovingHorizonEstimator,
-    mpc: EconomicMpc,
+    mpc: RecordedMpc,
     fallback: RbcController,
-    building: Building,
-    dump: Option<InstanceDump>,
 }
 
 impl LbmpcController {
@@ -206,17 +203,13 @@ impl LbmpcController {
                 zhi.min(handoff.t_zs_range_c.1),
             );
         let model = Arc::new(handoff.mhe.model().clone());
+        let spec = model.spec().clone();
         let mpc =
             EconomicMpc::new(model, settings).map_err(|e| ControllerError::Other(Box::new(e)))?;
-        if let Some(d) = setup.dump_instances {
-            std::fs::create_dir_all(&d.dir).map_err(|e| ControllerError::Other(Box::new(e)))?;
-        }
         Ok(Self {
             mhe: handoff.mhe.clone(),
-            mpc,
+            mpc: RecordedMpc::new(mpc, setup, ModelKind::Learned { spec }, "lbmpc")?,
             fallback: RbcController::new(RbcKind::Paper, setup.env.n_zones()),
-            building: setup.env.building().clone(),
-            dump: setup.dump_instances.cloned(),
         })
     }
 }
@@ -227,7 +220,7 @@ impl SupervisoryController for LbmpcController {
     }
 
     fn horizon(&self) -> usize {
-        self.mpc.settings().horizon
+        self.mpc.mpc.settings().horizon
     }
 
     fn decide(&mut self, ctx: &SampleContext<'_>) -> Result<Decision, ControllerError> {
@@ -250,27 +243,7 @@ impl SupervisoryController for LbmpcController {
             u_prev: ctx.u_prev,
             forecast: &forecast,
         };
-        let dump = self.dump.as_ref().filter(|d| ctx.k % d.every.max(1) == 0);
-        let warm_start = dump.and_then(|_| self.mpc.next_warm_start());
-        let step = self
-            .mpc
-            .step(&input)
-            .map_err(|e| ControllerError::Other(Box::new(e)))?;
-        if let Some(dd) = dump {
-            let inst = MpcInstance::new(
-                &self.building,
-                ModelKind::Learned {
-                    spec: self.mhe.model().spec().clone(),
-                },
-                self.mpc.settings(),
-                ctx.t_s,
-                &input,
-                warm_start.as_ref().filter(|_| step.warm),
-                Some(&step),
-            );
-            inst.write(dd.dir.join(format!("lbmpc-{:05}.json", ctx.k)))
-                .map_err(|e| ControllerError::Other(Box::new(e)))?;
-        }
+        let step = self.mpc.step(ctx.k, ctx.t_s, &input)?;
         let mut decision = decision_from_step(step, &mut self.fallback, ctx)?;
         decision.mhe = Some(SolveStats {
             wall_ms: est.wall_time.as_secs_f64() * 1e3,

@@ -43,12 +43,70 @@ pub fn comfort_nodes(view: &ForecastView<'_>) -> Vec<(f64, f64)> {
         .collect()
 }
 
+fn other(e: impl std::error::Error + Send + Sync + 'static) -> ControllerError {
+    ControllerError::Other(Box::new(e))
+}
+
+/// An economic MPC that writes its problem instances during a run (`--dump-instances`):
+/// every K-th step, with the warm start it began from and its result.
+pub(super) struct RecordedMpc {
+    pub(super) mpc: EconomicMpc,
+    building: Building,
+    model: ModelKind,
+    prefix: &'static str,
+    dump: Option<InstanceDump>,
+}
+
+impl RecordedMpc {
+    pub(super) fn new(
+        mpc: EconomicMpc,
+        setup: &ControllerSetup<'_>,
+        model: ModelKind,
+        prefix: &'static str,
+    ) -> Result<Self, ControllerError> {
+        if let Some(d) = setup.dump_instances {
+            std::fs::create_dir_all(&d.dir).map_err(other)?;
+        }
+        Ok(Self {
+            mpc,
+            building: setup.env.building().clone(),
+            model,
+            prefix,
+            dump: setup.dump_instances.cloned(),
+        })
+    }
+
+    /// One MPC step at sample `k` (time `t_s`), recorded if it is due.
+    pub(super) fn step(
+        &mut self,
+        k: usize,
+        t_s: f64,
+        input: &MpcInput<'_>,
+    ) -> Result<MpcStep, ControllerError> {
+        let dump = self.dump.as_ref().filter(|d| k % d.every.max(1) == 0);
+        let warm_start = dump.and_then(|_| self.mpc.next_warm_start());
+        let step = self.mpc.step(input).map_err(other)?;
+        if let Some(d) = dump {
+            let inst = MpcInstance::new(
+                &self.building,
+                self.model.clone(),
+                self.mpc.settings(),
+                t_s,
+                input,
+                warm_start.as_ref().filter(|_| step.warm),
+                Some(&step),
+            );
+            inst.write(d.dir.join(format!("{}-{k:05}.json", self.prefix)))
+                .map_err(other)?;
+        }
+        Ok(step)
+    }
+}
+
 /// The exact-model MPC: plant equations, true plant state, RBC as the last fallback.
 pub struct ExmpcController {
-    mpc: EconomicMpc,
+    mpc: RecordedMpc,
     fallback: RbcController,
-    building: Building,
-    dump: Option<InstanceDump>,
 }
 
 impl ExmpcController {
@@ -58,16 +116,10 @@ impl ExmpcController {
         settings: MpcSettings,
     ) -> Result<Self, ControllerError> {
         let model = Arc::new(PlantModel::new(setup.plant_params.clone()));
-        let mpc =
-            EconomicMpc::new(model, settings).map_err(|e| ControllerError::Other(Box::new(e)))?;
-        if let Some(d) = setup.dump_instances {
-            std::fs::create_dir_all(&d.dir).map_err(|e| ControllerError::Other(Box::new(e)))?;
-        }
+        let mpc = EconomicMpc::new(model, settings).map_err(other)?;
         Ok(Self {
-            mpc,
+            mpc: RecordedMpc::new(mpc, setup, ModelKind::Plant, "exmpc")?,
             fallback: RbcController::new(RbcKind::Paper, setup.env.n_zones()),
-            building: setup.env.building().clone(),
-            dump: setup.dump_instances.cloned(),
         })
     }
 }
@@ -78,7 +130,7 @@ impl SupervisoryController for ExmpcController {
     }
 
     fn horizon(&self) -> usize {
-        self.mpc.settings().horizon
+        self.mpc.mpc.settings().horizon
     }
 
     fn decide(&mut self, ctx: &SampleContext<'_>) -> Result<Decision, ControllerError> {
@@ -90,26 +142,7 @@ impl SupervisoryController for ExmpcController {
             u_prev: ctx.u_prev,
             forecast: &forecast,
         };
-        let dump = self.dump.as_ref().filter(|d| ctx.k % d.every.max(1) == 0);
-        let warm_start = dump.and_then(|_| self.mpc.next_warm_start());
-        let step = self
-            .mpc
-            .step(&input)
-            .map_err(|e| ControllerError::Other(Box::new(e)))?;
-        if let Some(d) = dump {
-            let inst = MpcInstance::new(
-                &self.building,
-                ModelKind::Plant,
-                self.mpc.settings(),
-                ctx.t_s,
-                &input,
-                warm_start.as_ref().filter(|_| step.warm),
-                Some(&step),
-            );
-            let path = d.dir.join(format!("exmpc-{:05}.json", ctx.k));
-            inst.write(&path)
-                .map_err(|e| ControllerError::Other(Box::new(e)))?;
-        }
+        let step = self.mpc.step(ctx.k, ctx.t_s, &input)?;
         decision_from_step(step, &mut self.fallback, ctx)
     }
 }

@@ -250,6 +250,14 @@ impl EconomicMpc {
         Ok(())
     }
 
+    /// Loads a sample's data and sets the cold-start point (for derivative checks and
+    /// inspection of the NLP at a realistic point).
+    pub fn load_with_cold_guess(&mut self, input: &MpcInput<'_>) -> Result<(), MpcError> {
+        self.load(input)?;
+        self.cold_guess(input);
+        Ok(())
+    }
+
     /// Cold-start guess: the model simulated with u_{k−1} held, slacks at the violations.
     fn cold_guess(&mut self, input: &MpcInput<'_>) {
         let n_h = self.settings.horizon;

@@ -1,0 +1,173 @@
+//! LBMPC's economic MPC on the learned model with exact-enough parameters (the reference
+//! parameters built from the building's physics), the state taken from the BMS
+//! measurements: one day in closed loop against the RBC, and Ipopt's derivative checker on a
+//! dumped instance.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use lbmpc::building::Building;
+use lbmpc::controller::RbcKind;
+use lbmpc::experiment::{
+    learned_forecast, run_experiment, ControllerError, ControllerRegistry, ControllerSetup,
+    Decision, ExperimentConfig, ExperimentHooks, RbcController, SampleContext, SolveStats,
+    SupervisoryController,
+};
+use lbmpc::identification::reference_params;
+use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
+use lbmpc::mpc::{EconomicMpc, InputSource, ModelKind, MpcInput, MpcInstance, MpcSettings};
+use lbmpc::nlp::{ipopt_derivative_test, DerivativeTestOrder, IpoptDerivativeTest, Nlp};
+
+/// The learned-model MPC with fixed reference parameters and measured states.
+struct ReferenceLbmpc {
+    model: LearnedModel,
+    params: Vec<f64>,
+    mpc: EconomicMpc,
+    rbc: RbcController,
+    dump: Option<(PathBuf, usize)>,
+}
+
+impl ReferenceLbmpc {
+    fn new(building: &Building, dump: Option<(PathBuf, usize)>) -> Self {
+        let model =
+            LearnedModel::new(LearnedModelSpec::from_building(building, MapForm::Bounded)).unwrap();
+        let params = reference_params(&model, building).unwrap();
+        let settings = MpcSettings::default()
+            .t_cs_bounds(11.0, 24.0)
+            .t_zs_bounds(14.0, 26.0);
+        let mpc = EconomicMpc::new(Arc::new(model.clone()), settings).unwrap();
+        Self {
+            rbc: RbcController::new(RbcKind::Paper, building.zones.len()),
+            model,
+            params,
+            mpc,
+            dump,
+        }
+    }
+}
+
+impl SupervisoryController for ReferenceLbmpc {
+    fn name(&self) -> &str {
+        "lbmpc-reference"
+    }
+    fn horizon(&self) -> usize {
+        48
+    }
+    fn decide(&mut self, ctx: &SampleContext<'_>) -> Result<Decision, ControllerError> {
+        let m = &ctx.measurement.measured;
+        let mut xd = vec![m.t_sc_c];
+        xd.extend_from_slice(&m.t_sh_c);
+        let f = learned_forecast(&ctx.forecast);
+        let input = MpcInput {
+            xc: &m.t_a_c,
+            xd: &xd,
+            params: &self.params,
+            u_prev: ctx.u_prev,
+            forecast: &f,
+        };
+        let step = self.mpc.step(&input).unwrap();
+        if let Some((dir, k)) = &self.dump {
+            if ctx.k == *k {
+                let inst = MpcInstance::new(
+                    &Building::office5(),
+                    ModelKind::Learned {
+                        spec: self.model.spec().clone(),
+                    },
+                    self.mpc.settings(),
+                    ctx.t_s,
+                    &input,
+                    None,
+                    Some(&step),
+                );
+                inst.write(dir.join("lbmpc.json")).unwrap();
+            }
+        }
+        let stats = SolveStats {
+            wall_ms: step.wall_time.as_secs_f64() * 1e3,
+            iterations: step.iterations,
+            status: format!("{:?}", step.status),
+            warm: step.warm,
+        };
+        let (u, fallback) = match (step.u, step.source) {
+            (Some(u), InputSource::Optimal) => (u, None),
+            (Some(u), _) => (u, Some("shifted plan".to_string())),
+            (None, _) => (self.rbc.decide(ctx)?.u, Some("rbc".to_string())),
+        };
+        Ok(Decision {
+            u,
+            mpc: Some(stats),
+            mhe: None,
+            fallback,
+        })
+    }
+}
+
+#[test]
+fn lbmpc_with_reference_parameters_beats_the_rbc_over_a_day_and_its_instance_checks() {
+    let out = std::env::temp_dir().join(format!("lbmpc-lbmpc-ref-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    std::fs::create_dir_all(&out).unwrap();
+    let dump = Some((out.clone(), 100));
+    let mut registry = ControllerRegistry::with_baselines();
+    registry.register(
+        "lbmpc-reference",
+        Box::new(move |s: &ControllerSetup<'_>| {
+            Ok(
+                Box::new(ReferenceLbmpc::new(s.env.building(), dump.clone()))
+                    as Box<dyn SupervisoryController>,
+            )
+        }),
+    );
+    let cfg = ExperimentConfig {
+        controllers: vec!["rbc".into(), "lbmpc-reference".into()],
+        id_days: 0,
+        control_days: 1,
+        out_dir: out.clone(),
+        ..ExperimentConfig::default()
+    };
+    let mut hooks = ExperimentHooks {
+        registry,
+        ..ExperimentHooks::default()
+    };
+    let s = run_experiment(&cfg, &mut hooks).unwrap();
+    let (rbc, lb) = (&s.controllers["rbc"], &s.controllers["lbmpc-reference"]);
+    println!(
+        "rbc {:.1} kWh tdis {:.3}; lbmpc-reference {:.1} kWh tdis {:.3} max {:.3} K, fallbacks {}, MPC median {:.0} ms",
+        rbc.total_kwh,
+        rbc.tdis_kh_per_zone,
+        lb.total_kwh,
+        lb.tdis_kh_per_zone,
+        lb.max_violation_k,
+        lb.fallbacks,
+        lb.solve_ms.as_ref().unwrap().mpc.as_ref().unwrap().median
+    );
+    assert!(lb.total_kwh < rbc.total_kwh);
+    assert!(lb.tdis_kh_per_zone <= rbc.tdis_kh_per_zone);
+
+    // Ipopt's derivative checker on the dumped instance: first order at full size, second
+    // order cut to a horizon of 2 (it is quadratic in the size).
+    let inst = MpcInstance::read(out.join("lbmpc.json")).unwrap();
+    for (horizon, order) in [
+        (48, DerivativeTestOrder::FirstOrder),
+        (2, DerivativeTestOrder::SecondOrder),
+    ] {
+        let mut i = inst.clone();
+        i.truncate_horizon(horizon);
+        let mut mpc = i.build_mpc().unwrap();
+        mpc.load_with_cold_guess(&i.mpc_input()).unwrap();
+        let nlp = &mut mpc.problem_mut().nlp;
+        let x = nlp.initial_point();
+        let r = ipopt_derivative_test(
+            nlp,
+            &x,
+            &i.settings.ipopt,
+            &IpoptDerivativeTest {
+                order,
+                ..IpoptDerivativeTest::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(r.errors, 0, "{order:?}: {:#?}", r.flagged);
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
