@@ -45,11 +45,18 @@ fn residual_stats_average_over_starts_and_skip_failed_ones() {
     };
     let mut bad = rec(3, 1.0);
     bad.residuals[1][0] = f64::NAN;
-    let records = vec![rec(0, 9.0), rec(1, 1.0), rec(2, 3.0), bad];
+    // A prediction that went unstable is counted apart, not averaged in.
+    let diverged = rec(4, 1e30);
+    let records = vec![rec(0, 9.0), rec(1, 1.0), rec(2, 3.0), bad, diverged];
     let (rmse, out) = residual_stats(&records, 1, 1, 2);
     assert_eq!(
-        (rmse.starts, rmse.failed_starts, rmse.from_start),
-        (2, 1, 1)
+        (
+            rmse.starts,
+            rmse.failed_starts,
+            rmse.diverged_starts,
+            rmse.from_start
+        ),
+        (2, 1, 1, 1)
     );
     // Zone residuals at step 1: 1 and 3 → mean 2, std 1; at step 2: 2 and 6.
     assert_eq!(out[0].name, "T_z[0]");

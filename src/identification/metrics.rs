@@ -120,7 +120,14 @@ pub struct PredictionRmse {
     pub starts: usize,
     /// Starts left out because the prediction was not finite.
     pub failed_starts: usize,
+    /// Starts left out because the open-loop prediction diverged (a residual above
+    /// `DIVERGED_K`): one such start would otherwise dominate every mean.
+    #[serde(default)]
+    pub diverged_starts: usize,
 }
+
+/// A 48-step prediction with a residual larger than this has gone unstable, K.
+pub const DIVERGED_K: f64 = 50.0;
 
 /// Mean and standard deviation of one output's residuals per horizon step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -141,7 +148,7 @@ pub fn residual_stats(
     horizon: usize,
 ) -> (PredictionRmse, Vec<OutputResiduals>) {
     let n_x = 2 * n_zones + 1;
-    let used: Vec<&PredictionRecord> = records
+    let finite: Vec<&PredictionRecord> = records
         .iter()
         .filter(|r| r.start >= from && r.residuals.iter().flatten().all(|v| v.is_finite()))
         .collect();
@@ -149,7 +156,13 @@ pub fn residual_stats(
         .iter()
         .filter(|r| r.start >= from)
         .count()
-        .saturating_sub(used.len());
+        .saturating_sub(finite.len());
+    let used: Vec<&PredictionRecord> = finite
+        .iter()
+        .copied()
+        .filter(|r| r.residuals.iter().flatten().all(|v| v.abs() <= DIVERGED_K))
+        .collect();
+    let diverged = finite.len() - used.len();
     let count = used.len().max(1) as f64;
     let mut sum = vec![vec![0.0; n_x]; horizon];
     let mut sum_sq = vec![vec![0.0; n_x]; horizon];
@@ -181,6 +194,7 @@ pub fn residual_stats(
         from_start: from,
         starts: used.len(),
         failed_starts: failed,
+        diverged_starts: diverged,
     };
     let outputs = (0..n_x)
         .map(|s| {

@@ -20,7 +20,7 @@ use thiserror::Error;
 
 pub use metrics::{
     convergence_step, prediction_record, residual_stats, solve_stats, OutputResiduals,
-    PredictionRecord, PredictionRmse, SolveStats, PREDICTION_SUBSTEPS,
+    PredictionRecord, PredictionRmse, SolveStats, DIVERGED_K, PREDICTION_SUBSTEPS,
 };
 pub(crate) use plant::states_of;
 pub use plant::{BuildingPlant, IdentificationPlant, LearnedPlant, Site, StateSample};
