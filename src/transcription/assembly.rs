@@ -3,6 +3,7 @@
 use std::collections::HashMap;
 
 use super::builder::{ElementId, OcpBuilder, OcpSpec, QuadId, Tag};
+use super::layout::Layout;
 use super::model::{ModelDims, SharedMap};
 use super::Src;
 use crate::nlp::{Bounds, EvalResult, Nlp, NlpDims, Sparsity};
@@ -76,12 +77,7 @@ pub struct CollocationNlp {
     map_hess_nnz: Vec<usize>,
     elements: Vec<Element>,
     slices: Vec<Slices>,
-    xc_node: Vec<Src>,
-    xc_col: Vec<usize>,
-    xd_node: Vec<Src>,
-    u: Vec<Src>,
-    p: Vec<Src>,
-    w: Vec<usize>,
+    layout: Layout,
     // Data.
     fixed: Vec<f64>,
     dist: Vec<f64>,
@@ -236,12 +232,7 @@ impl CollocationNlp {
             map_hess_nnz: map_hess.iter().map(Vec::len).collect(),
             elements: b.elements,
             slices,
-            xc_node: b.xc_node,
-            xc_col: b.xc_col,
-            xd_node: b.xd_node,
-            u: b.u,
-            p: b.p,
-            w: b.w,
+            layout: b.layout,
             fixed: vec![0.0; b.n_fixed],
             dist: vec![0.0; (b.spec.intervals + 1) * n_d],
             x0: vec![0.0; b.n_vars],
@@ -361,22 +352,21 @@ impl CollocationNlp {
         let (n_xc, n_xd) = (self.dims.n_xc, self.dims.n_xd);
         for k in 0..=self.spec.intervals {
             for (i, &v) in xc[k].iter().enumerate().take(n_xc) {
-                self.set_value_if_var(self.xc_node[k * n_xc + i], v);
+                self.set_value_if_var(self.layout.xc_node[k * n_xc + i], v);
             }
             for (i, &v) in xd[k].iter().enumerate().take(n_xd) {
-                self.set_value_if_var(self.xd_node[k * n_xd + i], v);
+                self.set_value_if_var(self.layout.xd_node[k * n_xd + i], v);
             }
         }
         let taus = self.point_taus();
         for k in 0..self.spec.intervals {
             for (q, &tau) in taus.iter().enumerate() {
-                let base = (k * taus.len() + q) * n_xc;
                 for (i, (a, b)) in xc[k].iter().zip(&xc[k + 1]).enumerate().take(n_xc) {
-                    self.x0[self.xc_col[base + i]] = (1.0 - tau) * a + tau * b;
+                    self.x0[self.layout.point_var(k, q, i)] = (1.0 - tau) * a + tau * b;
                 }
             }
         }
-        for &v in &self.w {
+        for &v in &self.layout.w {
             self.x0[v] = 0.0;
         }
     }
@@ -397,12 +387,11 @@ impl CollocationNlp {
     /// Starting point from a trajectory simulated at `point_taus` (nodes and points).
     pub fn set_guess_from_trajectory(&mut self, t: &super::Trajectory) {
         self.set_guess_from_nodes(&t.xc, &t.xd);
-        let n_xc = self.dims.n_xc;
-        let n_pts = self.spec.elements_per_sample * self.spec.degree;
+        let n_pts = self.layout.points_per_sample;
         for (k, pts) in t.points.iter().enumerate().take(self.spec.intervals) {
             for (q, p) in pts.iter().enumerate().take(n_pts) {
                 for (i, &v) in p.iter().enumerate() {
-                    self.x0[self.xc_col[(k * n_pts + q) * n_xc + i]] = v;
+                    self.x0[self.layout.point_var(k, q, i)] = v;
                 }
             }
         }
@@ -416,33 +405,34 @@ impl CollocationNlp {
 
     // ----- layout accessors -----------------------------------------------------------
 
+    /// Where every quantity lives.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
     /// Continuous states at node k.
     pub fn xc_node(&self, k: usize) -> &[Src] {
-        let n = self.dims.n_xc;
-        &self.xc_node[k * n..(k + 1) * n]
+        self.layout.xc_node(k)
     }
 
     /// Discrete states at node k.
     pub fn xd_node(&self, k: usize) -> &[Src] {
-        let n = self.dims.n_xd;
-        &self.xd_node[k * n..(k + 1) * n]
+        self.layout.xd_node(k)
     }
 
     /// Inputs of interval k.
     pub fn input(&self, k: usize) -> &[Src] {
-        let n = self.dims.n_u;
-        &self.u[k * n..(k + 1) * n]
+        self.layout.input(k)
     }
 
     /// Parameters.
     pub fn params(&self) -> &[Src] {
-        &self.p
+        self.layout.params()
     }
 
     /// Process-noise variables of interval k.
     pub fn noise(&self, k: usize) -> &[usize] {
-        let n = self.dims.n_xc + self.dims.n_xd;
-        &self.w[k * n..(k + 1) * n]
+        self.layout.noise(k)
     }
 
     /// The value of a source at the point x.

@@ -5,6 +5,7 @@ use std::ops::Range;
 use thiserror::Error;
 
 use super::assembly::{CollocationNlp, Element, Quad, Target};
+use super::layout::Layout;
 use super::model::{CollocationModel, ModelDims, SharedMap};
 use super::Src;
 use crate::collocation::Radau;
@@ -84,12 +85,7 @@ pub struct OcpBuilder {
     pub(super) x_upper: Vec<f64>,
     pub(super) g_lower: Vec<f64>,
     pub(super) g_upper: Vec<f64>,
-    pub(super) xc_node: Vec<Src>,
-    pub(super) xc_col: Vec<usize>,
-    pub(super) xd_node: Vec<Src>,
-    pub(super) u: Vec<Src>,
-    pub(super) p: Vec<Src>,
-    pub(super) w: Vec<usize>,
+    pub(super) layout: Layout,
     pub(super) lin: Vec<(usize, Src, f64)>,
     pub(super) elements: Vec<Element>,
     pub(super) quads: Vec<Quad>,
@@ -163,12 +159,7 @@ impl OcpBuilder {
             x_upper: Vec::new(),
             g_lower: Vec::new(),
             g_upper: Vec::new(),
-            xc_node: Vec::new(),
-            xc_col: Vec::new(),
-            xd_node: Vec::new(),
-            u: Vec::new(),
-            p: Vec::new(),
-            w: Vec::new(),
+            layout: Layout::new(dims, spec.elements_per_sample * spec.degree),
             lin: Vec::new(),
             elements: Vec::new(),
             quads: Vec::new(),
@@ -183,34 +174,34 @@ impl OcpBuilder {
             let free = k > 0 || free0;
             for i in 0..n_xc {
                 let s = b.new_src(free, Some((k, "xc", i)));
-                b.xc_node.push(s);
+                b.layout.xc_node.push(s);
             }
             for i in 0..n_xd {
                 let s = b.new_src(free, Some((k, "xd", i)));
-                b.xd_node.push(s);
+                b.layout.xd_node.push(s);
             }
         }
         for k in 0..k_n {
             for i in 0..spec.elements_per_sample * d * n_xc {
                 let v = b.new_var(Some((k, "col", i)));
-                b.xc_col.push(v);
+                b.layout.xc_col.push(v);
             }
         }
         for k in 0..k_n {
             for i in 0..n_u {
                 let s = b.new_src(spec.inputs == Freedom::Free, Some((k, "u", i)));
-                b.u.push(s);
+                b.layout.u.push(s);
             }
         }
         for _ in 0..n_p {
             let s = b.new_src(spec.parameters == Freedom::Free, None);
-            b.p.push(s);
+            b.layout.p.push(s);
         }
         if spec.process_noise {
             for k in 0..k_n {
                 for i in 0..n_xc + n_xd {
                     let v = b.new_var(Some((k, "w", i)));
-                    b.w.push(v);
+                    b.layout.w.push(v);
                 }
             }
         }
@@ -281,7 +272,7 @@ impl OcpBuilder {
                     z.extend(&xd_k);
                     z.extend(&xd_k1);
                     z.extend(&u_k);
-                    z.extend(self.p.iter().copied());
+                    z.extend(self.layout.p.iter().copied());
                     debug_assert_eq!(z.len(), n_xc + 2 * n_xd + n_u + n_p);
                     let targets = rows
                         .iter()
@@ -319,7 +310,7 @@ impl OcpBuilder {
                 let mut z: Vec<Src> = self.xc_node(k).to_vec();
                 z.extend(&xd_k);
                 z.extend(&u_k);
-                z.extend(self.p.iter().copied());
+                z.extend(self.layout.p.iter().copied());
                 let targets = rows
                     .iter()
                     .enumerate()
@@ -341,33 +332,34 @@ impl OcpBuilder {
         self.spec
     }
 
+    /// Where every quantity lives.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
     /// Continuous states at sample node k (0..=K).
     pub fn xc_node(&self, k: usize) -> &[Src] {
-        let n = self.dims.n_xc;
-        &self.xc_node[k * n..(k + 1) * n]
+        self.layout.xc_node(k)
     }
 
     /// Discrete states at sample node k (0..=K).
     pub fn xd_node(&self, k: usize) -> &[Src] {
-        let n = self.dims.n_xd;
-        &self.xd_node[k * n..(k + 1) * n]
+        self.layout.xd_node(k)
     }
 
     /// Inputs on interval k (0..K).
     pub fn input(&self, k: usize) -> &[Src] {
-        let n = self.dims.n_u;
-        &self.u[k * n..(k + 1) * n]
+        self.layout.input(k)
     }
 
     /// The parameters.
     pub fn params(&self) -> &[Src] {
-        &self.p
+        self.layout.params()
     }
 
     /// Process-noise variables of interval k (continuous then discrete states).
     pub fn noise(&self, k: usize) -> &[usize] {
-        let n = self.dims.n_xc + self.dims.n_xd;
-        &self.w[k * n..(k + 1) * n]
+        self.layout.noise(k)
     }
 
     /// Collocation points per sample interval, S·d.
@@ -375,10 +367,8 @@ impl OcpBuilder {
         self.spec.elements_per_sample * self.spec.degree
     }
 
-    /// Variable of state o at collocation point q (0..S·d) of interval k.
     fn xc_point_var(&self, k: usize, q: usize, o: usize) -> usize {
-        let n = self.dims.n_xc;
-        self.xc_col[(k * self.points_per_sample() + q) * n + o]
+        self.layout.point_var(k, q, o)
     }
 
     /// Continuous states at point r (0..=d) of element `el` of interval k; r = 0 is the

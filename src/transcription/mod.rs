@@ -13,11 +13,13 @@
 
 mod assembly;
 mod builder;
+mod layout;
 mod model;
 mod simulate;
 
 pub use assembly::CollocationNlp;
 pub use builder::{ElementId, Freedom, OcpBuilder, OcpSpec, QuadId, TranscriptionError};
+pub use layout::Layout;
 pub use model::{CollocationModel, ModelDims, SharedMap};
 pub use simulate::{simulate, Trajectory};
 
