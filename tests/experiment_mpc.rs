@@ -67,10 +67,11 @@ fn exmpc_uses_less_energy_than_the_rbc_over_a_day_with_no_more_discomfort() {
         recorded.objective
     );
 
-    // Ipopt's derivative checker on the dumped EXMPC instance: first order at full size,
-    // second order cut to a horizon of 2 (Ipopt's second-order test is quadratic in size).
+    // Ipopt's derivative checker on the dumped EXMPC instance, cut to a horizon of 12 for
+    // the first order and 2 for the second (Ipopt 3.11's tests grow quadratically: minutes
+    // at the full 6048 variables; our FD checker covers the full size in the model tests).
     for (horizon, order) in [
-        (48, DerivativeTestOrder::FirstOrder),
+        (12, DerivativeTestOrder::FirstOrder),
         (2, DerivativeTestOrder::SecondOrder),
     ] {
         let mut i = inst.clone();
