@@ -7,6 +7,7 @@
 //!
 //! The technical reference is `DESIGN.md` of the project; symbols and units follow it.
 
+pub mod adaptive;
 pub mod building;
 pub mod collocation;
 pub mod controller;

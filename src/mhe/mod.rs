@@ -104,6 +104,22 @@ pub enum MheError {
     },
 }
 
+/// Everything an estimator carries from one sample to the next (window, p̂, previous
+/// estimates, warm start): with the model and settings it restores the estimator exactly.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MheSnapshot {
+    /// The measurement window.
+    pub window: Window,
+    /// The current parameter estimate p̂.
+    pub p_hat: Vec<f64>,
+    /// The previous window's state estimates at its nodes.
+    pub prev_nodes: Vec<Vec<f64>>,
+    /// Sample index of that window's first node.
+    pub prev_start: usize,
+    /// The last full-window solution, to warm-start the next.
+    pub warm: Option<crate::mpc::WarmStartData>,
+}
+
 /// The moving horizon estimator with its window, cached NLPs and warm start.
 #[derive(Clone)]
 pub struct MovingHorizonEstimator {
@@ -119,6 +135,32 @@ pub struct MovingHorizonEstimator {
 }
 
 impl MovingHorizonEstimator {
+    /// The state carried between samples (the cached NLPs are rebuilt on demand).
+    pub fn snapshot(&self) -> MheSnapshot {
+        MheSnapshot {
+            window: self.window.clone(),
+            p_hat: self.p_hat.clone(),
+            prev_nodes: self.prev_nodes.clone(),
+            prev_start: self.prev_start,
+            warm: self.warm.as_ref().map(Into::into),
+        }
+    }
+
+    /// An estimator that continues from `snapshot` exactly as the one that took it.
+    pub fn restore(
+        model: LearnedModel,
+        settings: MheSettings,
+        snapshot: MheSnapshot,
+    ) -> Result<Self, MheError> {
+        let mut mhe = Self::new(model, settings, snapshot.p_hat.clone())?;
+        mhe.p_hat = snapshot.p_hat;
+        mhe.window = snapshot.window;
+        mhe.prev_nodes = snapshot.prev_nodes;
+        mhe.prev_start = snapshot.prev_start;
+        mhe.warm = snapshot.warm.as_ref().map(Into::into);
+        Ok(mhe)
+    }
+
     /// An estimator for `model` starting from the parameters `p0` (e.g.
     /// `model.random_params(seed)`, DESIGN.md §7).
     pub fn new(model: LearnedModel, settings: MheSettings, p0: Vec<f64>) -> Result<Self, MheError> {

@@ -104,7 +104,7 @@ impl GroupValues {
 }
 
 /// Settings of the MHE. Defaults: DESIGN.md §7, tuned as described in the module docs.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MheSettings {
     /// Window length M in intervals (M + 1 measurement times).
     pub horizon: usize,

@@ -4,7 +4,7 @@
 use std::collections::VecDeque;
 
 /// One sample's data.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WindowNode {
     /// Measured states y = [T_z (n), T_sc, T_sh (n)], NaN where missing.
     pub y: Vec<f64>,
@@ -13,7 +13,7 @@ pub struct WindowNode {
 }
 
 /// A sliding window of at most `capacity` nodes and the inputs between consecutive nodes.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Window {
     capacity: usize,
     nodes: VecDeque<WindowNode>,

@@ -112,6 +112,19 @@ pub enum MpcError {
     },
 }
 
+/// What an MPC carries from one sample to the next (warm start and fallback plan).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MpcSnapshot {
+    /// The last solution (or a start to use as it is, if `unshifted`).
+    pub warm: Option<WarmStartData>,
+    /// True when `warm` is a start rather than a solution to shift.
+    pub unshifted: bool,
+    /// The last successful plan.
+    pub plan: Vec<Vec<f64>>,
+    /// Samples since that plan was made.
+    pub plan_age: usize,
+}
+
 /// The economic MPC with its warm start and fallback plan.
 pub struct EconomicMpc {
     model: Arc<dyn HvacModel>,
@@ -193,6 +206,24 @@ impl EconomicMpc {
     pub fn set_warm_start(&mut self, start: Option<WarmStart>) {
         self.warm = start;
         self.unshifted = self.warm.is_some();
+    }
+
+    /// The state carried between samples.
+    pub fn snapshot(&self) -> MpcSnapshot {
+        MpcSnapshot {
+            warm: self.warm.as_ref().map(Into::into),
+            unshifted: self.unshifted,
+            plan: self.plan.clone(),
+            plan_age: self.plan_age,
+        }
+    }
+
+    /// Continues from a snapshot taken of an MPC with the same model and settings.
+    pub fn restore(&mut self, s: MpcSnapshot) {
+        self.warm = s.warm.as_ref().map(Into::into);
+        self.unshifted = s.unshifted;
+        self.plan = s.plan;
+        self.plan_age = s.plan_age;
     }
 
     /// Forgets the warm start and the fallback plan.
