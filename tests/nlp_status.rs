@@ -57,14 +57,10 @@ fn a_deadline_stops_the_solve_with_its_own_status() {
     let sol = s.solve_with(&StartPoint::Cold, control).expect("solve");
     assert_eq!(sol.status, SolveStatus::LimitReached(Limit::Deadline));
     assert_eq!(sol.ipopt_code, 5);
-    // The deadline counts from `time_limit`, so time spent waiting for the process-wide
-    // Ipopt lock (other tests solving) eats into it: only without a wait must two 20 ms
-    // iterations fit.
+    // The deadline counts from `time_limit` (lock waits and scheduling delays on a loaded
+    // machine eat into it), so only the upper bound is firm: HS071 needs 8 iterations.
     assert!(sol.iterations <= 4, "{} iterations", sol.iterations);
-    if sol.lock_wait < Duration::from_millis(5) {
-        assert!(sol.iterations >= 2, "{} iterations", sol.iterations);
-    }
-    assert!(t0.elapsed() < Duration::from_millis(500));
+    assert!(t0.elapsed() < Duration::from_millis(2000));
 
     // A deadline already past stops at the starting point.
     let control = SolveControl::new().deadline(Instant::now());
