@@ -30,7 +30,9 @@ pub struct MpcSettings {
     /// Start each solve from the shifted previous solution (primal and multipliers), with
     /// the small pushes and `mu_init` of the Ipopt options' `WarmStartOptions`.
     pub warm_start: bool,
-    /// Wall-clock limit of one solve; a solve past it counts as failed.
+    /// Wall-clock limit of one solve; a solve past it counts as failed and the fallback
+    /// applies. Default 60 s, a fifth of the 300 s sample (one EXMPC solve of the first
+    /// week ran 500 iterations and 211 s without it).
     pub deadline: Option<Duration>,
     /// Ipopt options for every solve.
     pub ipopt: IpoptOptions,
@@ -50,7 +52,7 @@ impl Default for MpcSettings {
             t_sc_min_c: 10.0,
             t_sh_max_c: 45.0,
             warm_start: true,
-            deadline: None,
+            deadline: Some(Duration::from_secs(60)),
             ipopt: IpoptOptions::new().tol(1e-6).max_iter(500),
         }
     }
