@@ -5,8 +5,12 @@
 //! ```text
 //! cargo run --release --example paper_comparison -- [--weather FILE.epw]
 //!     [--building FILE.json] [--controllers rbc,rbc-reset] [--id-days 4]
-//!     [--control-days 7] [--control-start 06-05] [--seed 1] [--out results]
+//!     [--control-days 7] [--control-start 06-05] [--seed 1] [--out results] [--jobs N]
 //! ```
+//!
+//! With `--jobs N` (default: the number of cores) the controllers run in N worker
+//! processes of this program, each replaying the same seeded pre-control phase; their
+//! reports and CSVs are merged into `--out`.
 //!
 //! Exit codes: 0 success, 1 a controller or the run failed (finished controllers are
 //! still in the summary), 2 bad input (flags, files, controller names).
@@ -55,6 +59,131 @@ struct Args {
     /// With --dump-instances: write every K-th sample's instance.
     #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
     every: u64,
+    /// Worker processes, each running some of the controllers (default: the number of
+    /// cores). Ipopt solves are serialised within a process, so parallel controllers need
+    /// processes; every worker replays the same seeded pre-control phase.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    jobs: Option<u64>,
+}
+
+/// Rough relative cost of a week of each controller, to balance the workers.
+fn cost(name: &str) -> f64 {
+    match name {
+        "exmpc" => 10.0,
+        "lbmpc" => 6.0,
+        _ => 0.1,
+    }
+}
+
+/// Splits `names` into at most `jobs` groups of similar cost (longest first).
+fn partition(names: &[String], jobs: usize) -> Vec<Vec<String>> {
+    let mut sorted = names.to_vec();
+    sorted.sort_by(|a, b| cost(b).total_cmp(&cost(a)));
+    let mut groups: Vec<(f64, Vec<String>)> = vec![(0.0, Vec::new()); jobs.min(names.len())];
+    for n in sorted {
+        let g = groups
+            .iter_mut()
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .expect("at least one group");
+        g.0 += cost(&n);
+        g.1.push(n);
+    }
+    groups
+        .into_iter()
+        .map(|(_, g)| g)
+        .filter(|g| !g.is_empty())
+        .collect()
+}
+
+/// Runs the controllers in worker processes and merges their reports into `out`.
+fn run_workers(
+    controllers: &[String],
+    jobs: usize,
+    out: &std::path::Path,
+) -> Result<lbmpc::experiment::Summary, (String, u8)> {
+    let fail = |m: String| (m, 1u8);
+    std::fs::create_dir_all(out).map_err(|e| (format!("--out {}: {e}", out.display()), 2))?;
+    let exe = std::env::current_exe().map_err(|e| fail(e.to_string()))?;
+    // The worker arguments: ours without --controllers, --out and --jobs.
+    let mut base = Vec::new();
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        let (flag, inline) = match a.split_once('=') {
+            Some((f, _)) => (f.to_string(), true),
+            None => (a.clone(), false),
+        };
+        if ["--controllers", "--out", "--jobs"].contains(&flag.as_str()) {
+            if !inline {
+                it.next();
+            }
+            continue;
+        }
+        base.push(a);
+    }
+    let groups = partition(controllers, jobs);
+    let mut children = Vec::new();
+    for (i, g) in groups.iter().enumerate() {
+        let dir = out.join(format!(".worker-{i}"));
+        let log = std::fs::File::create(out.join(format!(".worker-{i}.log")))
+            .map_err(|e| fail(e.to_string()))?;
+        let child = std::process::Command::new(&exe)
+            .args(&base)
+            .arg("--controllers")
+            .arg(g.join(","))
+            .arg("--out")
+            .arg(&dir)
+            .arg("--jobs")
+            .arg("1")
+            .stdout(std::process::Stdio::null())
+            .stderr(log)
+            .spawn()
+            .map_err(|e| fail(format!("starting worker {i}: {e}")))?;
+        eprintln!(
+            "worker {i}: {} (log {})",
+            g.join(", "),
+            out.join(format!(".worker-{i}.log")).display()
+        );
+        children.push((i, dir, child));
+    }
+    let mut parts = Vec::new();
+    let mut worst = 0u8;
+    for (i, dir, mut child) in children {
+        let status = child.wait().map_err(|e| fail(e.to_string()))?;
+        let code = status.code().unwrap_or(1) as u8;
+        worst = worst.max(code);
+        let path = dir.join(SUMMARY_FILE);
+        match std::fs::read_to_string(&path) {
+            Ok(text) => {
+                let s: lbmpc::experiment::Summary = serde_json::from_str(&text)
+                    .map_err(|e| fail(format!("{}: {e}", path.display())))?;
+                for c in s.controllers.values() {
+                    let _ = std::fs::rename(dir.join(&c.csv), out.join(&c.csv));
+                }
+                for name in s.errors.keys() {
+                    let csv = format!("{name}.csv");
+                    let _ = std::fs::rename(dir.join(&csv), out.join(&csv));
+                }
+                parts.push(s);
+            }
+            Err(e) if code == 2 => {
+                return Err((
+                    format!("worker {i} refused its input ({e}); see its log"),
+                    2,
+                ))
+            }
+            Err(e) => return Err(fail(format!("worker {i}: {}: {e}", path.display()))),
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    let summary = lbmpc::experiment::Summary::merge(parts, controllers)
+        .ok_or_else(|| fail("no worker ran".into()))?;
+    summary
+        .write(&out.join(SUMMARY_FILE))
+        .map_err(|e| fail(e.to_string()))?;
+    if worst == 2 {
+        return Err(("a worker refused its input; see its log".into(), 2));
+    }
+    Ok(summary)
 }
 
 fn parse_month_day(s: &str) -> Result<MonthDay, String> {
@@ -92,7 +221,33 @@ fn main() -> ExitCode {
         ..ExperimentConfig::default()
     };
     let clock = Instant::now();
-    match run_experiment(&cfg, &mut hooks) {
+    let jobs = args.jobs.map_or_else(
+        || std::thread::available_parallelism().map_or(1, |n| n.get()),
+        |j| j as usize,
+    );
+    let result = if jobs > 1 && cfg.controllers.len() > 1 {
+        // Check the names and the scenario here, so bad input fails before any worker runs.
+        for name in &cfg.controllers {
+            if let Err(e) = hooks.registry.check(name) {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        }
+        if let Err(e) = cfg.validate() {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+        match run_workers(&cfg.controllers, jobs, &cfg.out_dir) {
+            Ok(s) => Ok(s),
+            Err((msg, code)) => {
+                eprintln!("error: {msg}");
+                return ExitCode::from(code);
+            }
+        }
+    } else {
+        run_experiment(&cfg, &mut hooks)
+    };
+    match result {
         Ok(summary) => {
             let sc = &summary.scenario;
             println!(

@@ -386,3 +386,35 @@ fn bad_inputs_and_names_are_input_errors_naming_what_is_wrong() {
     assert!(e.contains("out_dir") && e.contains("b.json/sub"), "{e}");
     let _ = std::fs::remove_dir_all(&bad);
 }
+
+#[test]
+fn reports_of_separate_workers_merge_into_the_single_process_report() {
+    let both = run_experiment(
+        &one_day("merge-both", &["rbc", "rbc-reset"]),
+        &mut ExperimentHooks::default(),
+    )
+    .unwrap();
+    let a = run_experiment(
+        &one_day("merge-a", &["rbc-reset"]),
+        &mut ExperimentHooks::default(),
+    )
+    .unwrap();
+    let b = run_experiment(
+        &one_day("merge-b", &["rbc"]),
+        &mut ExperimentHooks::default(),
+    )
+    .unwrap();
+    let order = vec!["rbc".to_string(), "rbc-reset".to_string()];
+    let merged = lbmpc::experiment::Summary::merge(vec![a, b], &order).unwrap();
+    assert_eq!(merged.run_order, order);
+    for name in &order {
+        let (m, s) = (&merged.controllers[name], &both.controllers[name]);
+        assert_eq!(
+            (m.total_kwh, m.tdis_kh_per_zone),
+            (s.total_kwh, s.tdis_kh_per_zone),
+            "{name}"
+        );
+    }
+    assert_eq!(merged.savings_vs_rbc_pct, both.savings_vs_rbc_pct);
+    assert!(lbmpc::experiment::Summary::merge(Vec::new(), &order).is_none());
+}

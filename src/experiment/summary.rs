@@ -152,6 +152,30 @@ impl Summary {
         }
     }
 
+    /// One report from the reports of worker processes that ran disjoint sets of
+    /// controllers of the same scenario (`--jobs`): controllers, errors and the
+    /// identification report are merged, `run_order` follows `order`, savings are
+    /// recomputed. Empty input gives `None`.
+    pub fn merge(parts: Vec<Summary>, order: &[String]) -> Option<Summary> {
+        let mut it = parts.into_iter();
+        let mut out = it.next()?;
+        for p in it {
+            out.controllers.extend(p.controllers);
+            out.errors.extend(p.errors);
+            if out.identification.is_none() {
+                out.identification = p.identification;
+            }
+        }
+        out.run_order = order
+            .iter()
+            .filter(|n| out.controllers.contains_key(*n) || out.errors.contains_key(*n))
+            .cloned()
+            .collect();
+        out.provenance = Provenance::current();
+        out.update_savings();
+        Some(out)
+    }
+
     /// Recomputes the savings of every finished controller against `rbc`.
     pub fn update_savings(&mut self) {
         self.savings_vs_rbc_pct.clear();
