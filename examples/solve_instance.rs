@@ -11,10 +11,7 @@
 use std::process::ExitCode;
 
 use lbmpc::mpc::MpcInstance;
-use lbmpc::nlp::{
-    check_derivatives, ipopt_derivative_test, DerivativeTestOrder, FdSettings, IpoptDerivativeTest,
-    Nlp,
-};
+use lbmpc::nlp::{check_derivatives, DerivativeTestOrder, FdSettings, Nlp};
 
 struct Args {
     file: String,
@@ -125,33 +122,14 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
             "FD check      {}",
             fd.to_string().replace('\n', "\n              ")
         );
-        let first = ipopt_derivative_test(
-            nlp,
-            &x,
-            &inst.settings.ipopt,
-            &IpoptDerivativeTest {
-                order: DerivativeTestOrder::FirstOrder,
-                ..IpoptDerivativeTest::default()
-            },
-        )?;
+        let first =
+            inst.ipopt_derivative_check(inst.settings.horizon, DerivativeTestOrder::FirstOrder)?;
         println!("Ipopt check   first order: {} error(s)", first.errors);
         // Ipopt's second-order checker is quadratic in the size (minutes at a few thousand
         // variables), so it runs on the same instance cut to a horizon of 2 samples.
-        let mut short = inst.clone();
-        short.truncate_horizon(2);
-        let mut mpc2 = short.build_mpc()?;
-        mpc2.load_with_cold_guess(&short.mpc_input())?;
-        let nlp2 = &mut mpc2.problem_mut().nlp;
-        let x2 = nlp2.initial_point();
-        let second = ipopt_derivative_test(
-            nlp2,
-            &x2,
-            &short.settings.ipopt,
-            &IpoptDerivativeTest::default(),
-        )?;
+        let second = inst.ipopt_derivative_check(2, DerivativeTestOrder::SecondOrder)?;
         println!(
-            "Ipopt check   second order (horizon 2, {} variables): {} error(s)",
-            x2.len(),
+            "Ipopt check   second order (horizon 2): {} error(s)",
             second.errors
         );
         for line in first.flagged.iter().chain(&second.flagged).take(10) {

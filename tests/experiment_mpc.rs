@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use lbmpc::experiment::{run_experiment, ExperimentConfig, ExperimentHooks, InstanceDump};
 use lbmpc::mpc::MpcInstance;
-use lbmpc::nlp::{ipopt_derivative_test, DerivativeTestOrder, IpoptDerivativeTest, Nlp};
+use lbmpc::nlp::DerivativeTestOrder;
 
 fn out_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("lbmpc-{name}-{}", std::process::id()));
@@ -74,17 +74,7 @@ fn exmpc_uses_less_energy_than_the_rbc_over_a_day_with_no_more_discomfort() {
         (12, DerivativeTestOrder::FirstOrder),
         (2, DerivativeTestOrder::SecondOrder),
     ] {
-        let mut i = inst.clone();
-        i.truncate_horizon(horizon);
-        let mut mpc = i.build_mpc().unwrap();
-        mpc.load_with_cold_guess(&i.mpc_input()).unwrap();
-        let nlp = &mut mpc.problem_mut().nlp;
-        let x = nlp.initial_point();
-        let test = IpoptDerivativeTest {
-            order,
-            ..IpoptDerivativeTest::default()
-        };
-        let r = ipopt_derivative_test(nlp, &x, &i.settings.ipopt, &test).unwrap();
+        let r = inst.ipopt_derivative_check(horizon, order).unwrap();
         assert_eq!(r.errors, 0, "{order:?}: {:#?}", r.flagged);
     }
     let _ = std::fs::remove_dir_all(&out);

@@ -16,7 +16,7 @@ use lbmpc::experiment::{
 use lbmpc::identification::reference_params;
 use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
 use lbmpc::mpc::{EconomicMpc, InputSource, ModelKind, MpcInput, MpcInstance, MpcSettings};
-use lbmpc::nlp::{ipopt_derivative_test, DerivativeTestOrder, IpoptDerivativeTest, Nlp};
+use lbmpc::nlp::DerivativeTestOrder;
 
 /// The learned-model MPC with fixed reference parameters and measured states.
 struct ReferenceLbmpc {
@@ -151,22 +151,7 @@ fn lbmpc_with_reference_parameters_beats_the_rbc_over_a_day_and_its_instance_che
         (48, DerivativeTestOrder::FirstOrder),
         (2, DerivativeTestOrder::SecondOrder),
     ] {
-        let mut i = inst.clone();
-        i.truncate_horizon(horizon);
-        let mut mpc = i.build_mpc().unwrap();
-        mpc.load_with_cold_guess(&i.mpc_input()).unwrap();
-        let nlp = &mut mpc.problem_mut().nlp;
-        let x = nlp.initial_point();
-        let r = ipopt_derivative_test(
-            nlp,
-            &x,
-            &i.settings.ipopt,
-            &IpoptDerivativeTest {
-                order,
-                ..IpoptDerivativeTest::default()
-            },
-        )
-        .unwrap();
+        let r = inst.ipopt_derivative_check(horizon, order).unwrap();
         assert_eq!(r.errors, 0, "{order:?}: {:#?}", r.flagged);
     }
     let _ = std::fs::remove_dir_all(&out);

@@ -11,7 +11,10 @@ use super::{EconomicMpc, MpcError, MpcForecast, MpcInput, MpcSettings, MpcStep};
 use crate::building::{Building, BuildingError};
 use crate::model::learned::LearnedModelError;
 use crate::model::{HvacModel, LearnedModel, LearnedModelSpec};
-use crate::nlp::WarmStart;
+use crate::nlp::{
+    ipopt_derivative_test, DerivativeTestOrder, IpoptDerivativeReport, IpoptDerivativeTest, Nlp,
+    SolveError, WarmStart,
+};
 use crate::plant::{PlantModel, PlantParams};
 use crate::Provenance;
 
@@ -182,6 +185,9 @@ pub enum InstanceError {
     /// The MPC could not be built or loaded (shapes, non-finite values).
     #[error(transparent)]
     Mpc(#[from] MpcError),
+    /// Ipopt's derivative checker could not run.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
 }
 
 impl MpcInstance {
@@ -265,6 +271,28 @@ impl MpcInstance {
         f.t_sc_upper_c.truncate(n + 1);
         self.warm_start = None;
         self.solution = None;
+    }
+
+    /// Ipopt's derivative checker (`order`) on the instance cut to `horizon` samples, at its
+    /// cold-start point. Ipopt 3.11's tests grow quadratically with the size (minutes at a
+    /// few thousand variables), hence the cut; `lbmpc::nlp::check_derivatives` covers the
+    /// full size.
+    pub fn ipopt_derivative_check(
+        &self,
+        horizon: usize,
+        order: DerivativeTestOrder,
+    ) -> Result<IpoptDerivativeReport, InstanceError> {
+        let mut cut = self.clone();
+        cut.truncate_horizon(horizon);
+        let mut mpc = cut.build_mpc()?;
+        mpc.load_with_cold_guess(&cut.mpc_input())?;
+        let nlp = &mut mpc.problem_mut().nlp;
+        let x = nlp.initial_point();
+        let test = IpoptDerivativeTest {
+            order,
+            ..IpoptDerivativeTest::default()
+        };
+        Ok(ipopt_derivative_test(nlp, &x, &cut.settings.ipopt, &test)?)
     }
 
     /// "plant" or "learned".
