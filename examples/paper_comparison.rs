@@ -21,8 +21,9 @@ use std::time::Instant;
 
 use clap::Parser;
 use lbmpc::experiment::{
-    run_experiment, BuildingSource, ExperimentConfig, ExperimentError, ExperimentHooks,
-    InstanceDump, MonthDay, TerminalBar, WeatherSource, SUMMARY_FILE,
+    run_experiment, BuildingSource, ControllerSetup, ExperimentConfig, ExperimentError,
+    ExperimentHooks, InstanceDump, LbmpcController, MonthDay, SupervisoryController, TerminalBar,
+    WeatherSource, SUMMARY_FILE,
 };
 
 /// Compare supervisory HVAC controllers on the paper's experiment.
@@ -59,6 +60,12 @@ struct Args {
     /// With --dump-instances: write every K-th sample's instance.
     #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
     every: u64,
+    /// LBMPC's comfort back-off in K: it plans for the band narrowed by this on each side.
+    #[arg(long, value_name = "K")]
+    lbmpc_backoff: Option<f64>,
+    /// Only redraw the figures from the results already in --out (no simulation).
+    #[arg(long)]
+    plot_only: bool,
     /// Worker processes, each running some of the controllers (default: the number of
     /// cores). Ipopt solves are serialised within a process, so parallel controllers need
     /// processes; every worker replays the same seeded pre-control phase.
@@ -159,6 +166,11 @@ fn run_workers(
                 for c in s.controllers.values() {
                     let _ = std::fs::rename(dir.join(&c.csv), out.join(&c.csv));
                 }
+                let trace = dir.join(lbmpc::experiment::IDENTIFICATION_CSV);
+                if trace.exists() && !out.join(lbmpc::experiment::IDENTIFICATION_CSV).exists() {
+                    let _ =
+                        std::fs::rename(&trace, out.join(lbmpc::experiment::IDENTIFICATION_CSV));
+                }
                 for name in s.errors.keys() {
                     let csv = format!("{name}.csv");
                     let _ = std::fs::rename(dir.join(&csv), out.join(&csv));
@@ -190,12 +202,61 @@ fn parse_month_day(s: &str) -> Result<MonthDay, String> {
     s.parse::<MonthDay>().map_err(|e| e.to_string())
 }
 
+/// Draws the figures of `summary` into `out`; a failure is reported, the results stay.
+fn figures(out: &std::path::Path, summary: &lbmpc::experiment::Summary) -> bool {
+    match lbmpc::graphics::write_figures(out, summary) {
+        Ok(paths) => {
+            for p in paths {
+                println!("wrote {}", p.display());
+            }
+            true
+        }
+        Err(e) => {
+            eprintln!("error: figures: {e}");
+            false
+        }
+    }
+}
+
+/// `--plot-only`: redraws the figures of the run in `out`.
+fn plot_only(out: &std::path::Path) -> ExitCode {
+    let path = out.join(SUMMARY_FILE);
+    let summary: lbmpc::experiment::Summary = match std::fs::read_to_string(&path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
+    {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {}: {e}", path.display());
+            return ExitCode::from(2);
+        }
+    };
+    if figures(out, &summary) {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
 fn main() -> ExitCode {
     let args = Args::parse();
+    if args.plot_only {
+        return plot_only(&args.out);
+    }
     let mut hooks = ExperimentHooks {
         progress: Box::new(TerminalBar::new()),
         ..ExperimentHooks::default()
     };
+    if let Some(b) = args.lbmpc_backoff {
+        let settings = LbmpcController::default_settings().comfort_backoff(b);
+        hooks.registry.register(
+            "lbmpc",
+            Box::new(move |s: &ControllerSetup<'_>| {
+                Ok(Box::new(LbmpcController::new(s, settings.clone())?)
+                    as Box<dyn SupervisoryController>)
+            }),
+        );
+    }
     let cfg = ExperimentConfig {
         weather: args
             .weather
@@ -267,7 +328,8 @@ fn main() -> ExitCode {
                 summary.controllers.len(),
                 clock.elapsed().as_secs_f64()
             );
-            if summary.errors.is_empty() {
+            let drawn = figures(&cfg.out_dir, &summary);
+            if summary.errors.is_empty() && drawn {
                 ExitCode::SUCCESS
             } else {
                 for (name, f) in &summary.errors {

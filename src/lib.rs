@@ -13,6 +13,8 @@ pub mod collocation;
 pub mod controller;
 pub mod excitation;
 pub mod experiment;
+#[cfg(feature = "figures")]
+pub mod graphics;
 pub mod identification;
 pub mod mhe;
 pub mod model;

@@ -56,6 +56,7 @@ impl PreControl for HoldSetpoints {
             last_measurement: last.expect("at least one sample"),
             u_last: u,
             identification: Some(serde_json::json!({ "convergence_step": 42 })),
+            trace: Vec::new(),
             handoff: Some(Box::new(Learned {
                 samples: span.n_samples,
             })),

@@ -130,7 +130,7 @@ impl PreControl for MheIdentification {
         let excitation = Multisine::new(n, span.seed);
         let config = IdentificationConfig {
             samples: span.n_samples,
-            record_samples: false,
+            record_samples: true,
             ..IdentificationConfig::default()
         };
         progress.start(
@@ -165,6 +165,7 @@ impl PreControl for MheIdentification {
             u_last,
             identification: Some(serde_json::to_value(&run.report).map_err(pre_err)?),
             handoff: Some(Box::new(handoff)),
+            trace: run.records,
         })
     }
 }
@@ -177,6 +178,14 @@ pub struct LbmpcController {
 }
 
 impl LbmpcController {
+    /// Comfort back-off of the experiment's LBMPC, K (see `MpcSettings::comfort_backoff_k`).
+    pub const COMFORT_BACKOFF_K: f64 = 0.0;
+
+    /// The experiment's LBMPC settings: DESIGN.md §8 with [`Self::COMFORT_BACKOFF_K`].
+    pub fn default_settings() -> MpcSettings {
+        MpcSettings::default().comfort_backoff(Self::COMFORT_BACKOFF_K)
+    }
+
     /// LBMPC from the identification phase's hand-off; `settings` is narrowed to the input
     /// range of the identification data.
     pub fn new(

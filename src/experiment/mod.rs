@@ -40,4 +40,6 @@ pub use summary::{
     ControllerFailure, ControllerSummary, IpoptIterations, Savings, Scenario, SolveMs, Summary,
     BASELINE,
 };
-pub use trajectory::{format_time, SampleRecord, TrajectoryWriter};
+pub use trajectory::{
+    format_time, write_identification_csv, SampleRecord, TrajectoryWriter, IDENTIFICATION_CSV,
+};

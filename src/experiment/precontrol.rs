@@ -42,6 +42,9 @@ pub struct PreControlOutcome {
     pub identification: Option<serde_json::Value>,
     /// State for the controllers' constructors (downcast by the one that knows it).
     pub handoff: Option<Box<dyn Any + Send>>,
+    /// Per-sample estimates of an identification phase (measured, true and estimated
+    /// states), written to `identification.csv` for the estimation figure; empty otherwise.
+    pub trace: Vec<crate::identification::SampleRecord>,
 }
 
 /// Drives the plant from the simulation start to the control start.
@@ -128,6 +131,7 @@ impl PreControl for RbcPreControl {
             u_last: end.u_prev,
             identification: None,
             handoff: None,
+            trace: Vec::new(),
         })
     }
 }

@@ -78,7 +78,7 @@ impl ControllerRegistry {
             Box::new(|s: &ControllerSetup<'_>| {
                 Ok(Box::new(super::LbmpcController::new(
                     s,
-                    crate::mpc::MpcSettings::default(),
+                    super::LbmpcController::default_settings(),
                 )?) as Box<dyn SupervisoryController>)
             }),
         );

@@ -118,6 +118,20 @@ pub fn run_experiment(
     });
     summary.identification = outcome.identification.take();
     summary.write(&summary_path)?;
+    if !outcome.trace.is_empty() {
+        let zone_names: Vec<String> = env
+            .building()
+            .zones
+            .iter()
+            .map(|z| z.name.clone())
+            .collect();
+        super::write_identification_csv(
+            &cfg.out_dir.join(super::IDENTIFICATION_CSV),
+            &env.weather().calendar(),
+            &zone_names,
+            &outcome.trace,
+        )?;
+    }
 
     let run = ControlRun {
         env: &env,

@@ -90,6 +90,7 @@ impl TrajectoryWriter {
             "t_s",
             "t_amb_c",
             "ghi_w_per_m2",
+            "q_int_kw",
             "t_heat_c",
             "t_cool_c",
             "occupied",
@@ -129,11 +130,12 @@ impl TrajectoryWriter {
         let (l, m) = (self.layout, r.measurement);
         let band = r.forecast.comfort_band(0);
         let mut s = format!(
-            "{},{},{:.4},{:.3},{},{},{}",
+            "{},{},{:.4},{:.3},{:.4},{},{},{}",
             format_time(&self.calendar, r.t_s),
             r.t_s,
             r.forecast.t_amb_c(0),
             r.forecast.ghi_w_per_m2(0),
+            r.forecast.q_occ_w(0).iter().sum::<f64>() / 1e3,
             band.t_heat_c,
             band.t_cool_c,
             u8::from(r.forecast.occupied(0)),
@@ -182,6 +184,43 @@ impl TrajectoryWriter {
     pub fn path(&self) -> &Path {
         &self.path
     }
+}
+
+/// File name of the identification phase's estimates in the output directory.
+pub const IDENTIFICATION_CSV: &str = "identification.csv";
+
+/// Writes the identification phase's per-sample states (measured, true, MHE estimate of
+/// every zone, T_sc and every T_sh, °C; an empty field where a measurement is missing).
+pub fn write_identification_csv(
+    path: &Path,
+    calendar: &Calendar,
+    zone_names: &[String],
+    records: &[crate::identification::SampleRecord],
+) -> Result<(), ExperimentError> {
+    let err = |e| ExperimentError::io(path, e);
+    let mut out = BufWriter::new(File::create(path).map_err(err)?);
+    let zones: Vec<String> = zone_names.iter().map(|z| column_safe(z)).collect();
+    let mut states: Vec<String> = zones.iter().map(|z| format!("t_zone_{z}")).collect();
+    states.push("t_sc".into());
+    states.extend(zones.iter().map(|z| format!("t_sh_{z}")));
+    let mut header = vec!["time".to_string(), "t_s".into(), "k".into()];
+    for kind in ["meas", "true", "est"] {
+        header.extend(states.iter().map(|s| format!("{s}_{kind}_c")));
+    }
+    header.extend(["mhe_ms", "mhe_iterations", "mhe_status"].map(String::from));
+    writeln!(out, "{}", header.join(",")).map_err(err)?;
+    for r in records {
+        let mut line = format!("{},{},{}", format_time(calendar, r.t_s), r.t_s, r.k);
+        for v in r.measured.iter().chain(&r.exact).chain(&r.estimate) {
+            line.push(',');
+            if v.is_finite() {
+                line.push_str(&format!("{v:.4}"));
+            }
+        }
+        line.push_str(&format!(",{:.3},{},{}", r.wall_ms, r.iterations, r.status));
+        writeln!(out, "{line}").map_err(err)?;
+    }
+    out.flush().map_err(err)
 }
 
 impl Drop for TrajectoryWriter {

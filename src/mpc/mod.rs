@@ -102,6 +102,16 @@ pub enum MpcError {
         /// The length expected.
         want: usize,
     },
+    /// A setting is out of range.
+    #[error("MPC setting `{field}` = {value}: {reason}")]
+    Setting {
+        /// Which setting.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        reason: &'static str,
+    },
     /// An input is not finite.
     #[error("MPC input `{what}` is not finite at index {index}")]
     NotFinite {
@@ -140,6 +150,14 @@ pub struct EconomicMpc {
 impl EconomicMpc {
     /// Builds the MPC's NLP once for `model` and `settings`.
     pub fn new(model: Arc<dyn HvacModel>, settings: MpcSettings) -> Result<Self, MpcError> {
+        let b = settings.comfort_backoff_k;
+        if !(b.is_finite() && b >= 0.0) {
+            return Err(MpcError::Setting {
+                field: "comfort_backoff_k",
+                value: b,
+                reason: "must be finite and non-negative",
+            });
+        }
         let mut problem = MpcProblem::new(model.as_ref(), &settings)?;
         problem.set_input_bounds(settings.t_cs_bounds_c, settings.t_zs_bounds_c);
         Ok(Self {
@@ -272,7 +290,7 @@ impl EconomicMpc {
         for l in 1..n_nodes {
             p.set_node_limits(
                 l,
-                f.comfort_c[l],
+                self.settings.planned_band(f.comfort_c[l]),
                 f.t_sc_upper_c[l],
                 self.settings.t_sc_min_c,
             );
@@ -313,7 +331,7 @@ impl EconomicMpc {
             }
         }
         for l in 1..=n_h {
-            let (lo, hi) = input.forecast.comfort_c[l];
+            let (lo, hi) = self.settings.planned_band(input.forecast.comfort_c[l]);
             for (i, &(s_lo, s_hi)) in p.slacks[l - 1].clone().iter().enumerate() {
                 let tz = traj.xc[l][i];
                 p.nlp.set_value(

@@ -19,6 +19,12 @@ pub struct MpcSettings {
     pub r_kwh_per_k2: f64,
     /// Comfort-slack weight ρ in kWh per K per zone per sample (exact L1 penalty).
     pub rho_kwh_per_k: f64,
+    /// Back-off of the comfort band the MPC plans against, K on each side: it plans for
+    /// [T_heat + b, T_cool − b] (a margin for model error; discomfort is still measured
+    /// against the true band). 0 is DESIGN.md §8; a band narrower than 2b plans for its
+    /// midpoint.
+    #[serde(default)]
+    pub comfort_backoff_k: f64,
     /// Bounds on the cooling-coil setpoint T_cs in °C.
     pub t_cs_bounds_c: (f64, f64),
     /// Bounds on the zone reheat setpoints T_zs,i in °C.
@@ -47,6 +53,7 @@ impl Default for MpcSettings {
             dt_s: 300.0,
             r_kwh_per_k2: 0.05,
             rho_kwh_per_k: 20.0,
+            comfort_backoff_k: 0.0,
             t_cs_bounds_c: (11.0, 30.0),
             t_zs_bounds_c: (12.0, 26.0),
             t_sc_min_c: 10.0,
@@ -108,6 +115,18 @@ impl MpcSettings {
         self.deadline = d;
         self
     }
+    /// Sets the comfort back-off b in K (see [`MpcSettings::comfort_backoff_k`]).
+    pub fn comfort_backoff(mut self, b_k: f64) -> Self {
+        self.comfort_backoff_k = b_k;
+        self
+    }
+
+    /// The band the MPC plans against for the true band `(lo, hi)` in °C.
+    pub fn planned_band(&self, (lo, hi): (f64, f64)) -> (f64, f64) {
+        let b = self.comfort_backoff_k.min(0.5 * (hi - lo)).max(0.0);
+        (lo + b, hi - b)
+    }
+
     /// Replaces the Ipopt options.
     pub fn ipopt(mut self, options: IpoptOptions) -> Self {
         self.ipopt = options;
