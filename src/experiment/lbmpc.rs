@@ -179,7 +179,7 @@ pub struct LbmpcController {
 
 impl LbmpcController {
     /// Comfort back-off of the experiment's LBMPC, K (see `MpcSettings::comfort_backoff_k`).
-    pub const COMFORT_BACKOFF_K: f64 = 0.0;
+    pub const COMFORT_BACKOFF_K: f64 = MpcSettings::LEARNED_COMFORT_BACKOFF_K;
 
     /// The experiment's LBMPC settings: DESIGN.md §8 with [`Self::COMFORT_BACKOFF_K`].
     pub fn default_settings() -> MpcSettings {

@@ -66,6 +66,12 @@ impl Default for MpcSettings {
 }
 
 impl MpcSettings {
+    /// Comfort back-off for an MPC on a learned (identified) model, K. Measured on Miami,
+    /// 5-6 June after 4 identification days, seed 1: b = 0.4 took LBMPC's discomfort from
+    /// 0.233 to 0.000 K·h/zone (max violation 0.421 → 0.007 K) for 3.3 % more energy
+    /// (1590.2 → 1642.9 kWh); see the README.
+    pub const LEARNED_COMFORT_BACKOFF_K: f64 = 0.4;
+
     /// Starts from the defaults.
     pub fn builder() -> Self {
         Self::default()
