@@ -42,7 +42,10 @@ impl Run {
             t_sc: table.column("t_sc_true_c")?,
             t_sh_mean,
             ghi: table.column("ghi_w_per_m2")?,
-            q_int_kw: table.column("q_int_kw")?,
+            // Files written before the column existed draw no internal-gains line.
+            q_int_kw: table
+                .column_if_present("q_int_kw")?
+                .unwrap_or_else(|| vec![f64::NAN; t_s.len()]),
         })
     }
 }

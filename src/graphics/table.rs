@@ -93,6 +93,15 @@ impl CsvTable {
             .collect()
     }
 
+    /// Column `name` if the file has it (older files lack some columns).
+    pub fn column_if_present(&self, name: &str) -> Result<Option<Vec<f64>>, FigureError> {
+        if self.header.iter().any(|h| h == name) {
+            self.column(name).map(Some)
+        } else {
+            Ok(None)
+        }
+    }
+
     /// Every column whose name starts with `prefix`, as (rest of the name, numbers).
     pub fn columns_with_prefix(
         &self,
