@@ -118,3 +118,41 @@ fn ipopt_derivative_checker_accepts_a_small_window() {
         assert_eq!(report.errors, 0, "{form:?}: {:#?}", report.flagged);
     }
 }
+
+#[test]
+fn pseudo_huber_measurement_terms_match_finite_differences() {
+    // δ = 0.15 K: the ±0.3 K offsets and the perturbed start put residuals on both sides.
+    let model = mhe_support::office5_model(MapForm::Bounded);
+    let (mut p, x, lambda) = loaded_problem(&model, 6, 11);
+    for terms in &p.meas {
+        for &q in terms {
+            p.nlp.set_quad_huber(q, Some(0.15));
+        }
+    }
+    let beyond = p
+        .meas
+        .iter()
+        .flatten()
+        .filter(|&&q| p.nlp.quad_residual_at(q, &x).abs() > 0.15)
+        .count();
+    assert!(beyond > 5, "{beyond} residuals beyond δ");
+    for obj_factor in [1.0, 0.3] {
+        let r = check_derivatives(&mut p.nlp, &x, obj_factor, &lambda, &FdSettings::default())
+            .expect("check runs");
+        assert!(r.ok(1e-6, 1e-4), "σ {obj_factor}:\n{r}");
+    }
+    // The loss itself: ρ ≈ r² near zero, slope 2δ far out, derivatives by differences.
+    use lbmpc::transcription::pseudo_huber;
+    let d = 0.7;
+    assert!((pseudo_huber(1e-3, d).0 - 1e-6).abs() < 1e-12);
+    assert!((pseudo_huber(1e3, d).1 - 2.0 * d).abs() < 1e-3);
+    for r in [-3.0, -0.5, 0.0, 0.2, 1.4, 6.0] {
+        let h = 1e-6;
+        let (f, g, hh) = pseudo_huber(r, d);
+        let fd_g = (pseudo_huber(r + h, d).0 - pseudo_huber(r - h, d).0) / (2.0 * h);
+        let fd_h = (pseudo_huber(r + h, d).1 - pseudo_huber(r - h, d).1) / (2.0 * h);
+        assert!((g - fd_g).abs() < 1e-6 * (1.0 + g.abs()), "ρ' at {r}");
+        assert!((hh - fd_h).abs() < 1e-6 * (1.0 + hh.abs()), "ρ'' at {r}");
+        assert!(f >= 0.0);
+    }
+}

@@ -48,12 +48,30 @@ impl Element {
     }
 }
 
-/// weight·(Σ coef·src + offset)² in the objective.
+/// weight·(Σ coef·src + offset)² in the objective, or with `huber = Some(δ)` the
+/// pseudo-Huber weight·ρ_δ(r) of the same residual r (see [`pseudo_huber`]).
 #[derive(Debug, Clone)]
 pub(super) struct Quad {
     pub(super) terms: Vec<(Src, f64)>,
     pub(super) offset: f64,
     pub(super) weight: f64,
+    pub(super) huber: Option<f64>,
+}
+
+/// The pseudo-Huber loss ρ_δ(r) = 2δ²(√(1 + (r/δ)²) − 1) and its first two derivatives.
+///
+/// Scaled by 2 against the usual δ²(√(1+(r/δ)²) − 1) so that ρ_δ(r) = r² + O(r⁴/δ²) for
+/// small residuals: a term keeps its quadratic weight near zero and grows only linearly
+/// (slope 2δ) beyond δ. It is C^∞, which Ipopt's Newton steps need (the plain Huber
+/// function has a discontinuous second derivative at |r| = δ).
+pub fn pseudo_huber(r: f64, delta: f64) -> (f64, f64, f64) {
+    let t = r / delta;
+    let s = (1.0 + t * t).sqrt();
+    (
+        2.0 * delta * delta * (s - 1.0),
+        2.0 * r / s,
+        2.0 / (s * s * s),
+    )
 }
 
 /// Offsets of one element's slices in the flat work buffers.
@@ -341,6 +359,17 @@ impl CollocationNlp {
         self.quads[q.0].weight = weight;
     }
 
+    /// Makes a quadratic term robust: `Some(δ)` replaces r² by the pseudo-Huber ρ_δ(r)
+    /// (same weight), `None` restores the plain square. δ must be finite and > 0.
+    pub fn set_quad_huber(&mut self, q: QuadId, delta: Option<f64>) {
+        self.quads[q.0].huber = delta;
+    }
+
+    /// The residual r = Σ coef·src + offset of a quadratic term at `x`.
+    pub fn quad_residual_at(&self, q: QuadId, x: &[f64]) -> f64 {
+        self.quad_residual(&self.quads[q.0], x)
+    }
+
     /// Replaces the whole starting point.
     pub fn set_initial_point(&mut self, x0: &[f64]) {
         self.x0.copy_from_slice(x0);
@@ -583,7 +612,10 @@ impl Nlp for CollocationNlp {
         }
         for q in &self.quads {
             let r = self.quad_residual(q, x);
-            f += q.weight * r * r;
+            match q.huber {
+                None => f += q.weight * r * r,
+                Some(delta) => f += q.weight * pseudo_huber(r, delta).0,
+            }
         }
         for (el, s) in self.elements.iter().zip(&self.slices) {
             for &(o, t, coef) in &el.targets {
@@ -605,9 +637,21 @@ impl Nlp for CollocationNlp {
         }
         for q in &self.quads {
             let r = self.quad_residual(q, x);
-            for &(s, c) in &q.terms {
-                if let Src::Var(v) = s {
-                    grad[v] += 2.0 * q.weight * r * c;
+            match q.huber {
+                None => {
+                    for &(s, c) in &q.terms {
+                        if let Src::Var(v) = s {
+                            grad[v] += 2.0 * q.weight * r * c;
+                        }
+                    }
+                }
+                Some(delta) => {
+                    let d1 = pseudo_huber(r, delta).1;
+                    for &(s, c) in &q.terms {
+                        if let Src::Var(v) = s {
+                            grad[v] += q.weight * d1 * c;
+                        }
+                    }
                 }
             }
         }
@@ -699,7 +743,15 @@ impl Nlp for CollocationNlp {
         }
         if obj_factor != 0.0 {
             for &(slot, qi, coef) in &self.quad_hess {
-                values[slot] += obj_factor * self.quads[qi].weight * coef;
+                let q = &self.quads[qi];
+                match q.huber {
+                    None => values[slot] += obj_factor * q.weight * coef,
+                    Some(delta) => {
+                        // coef = 2·c_a·c_b; ρ'' replaces the square's 2.
+                        let d2 = pseudo_huber(self.quad_residual(q, x), delta).2;
+                        values[slot] += obj_factor * q.weight * coef * 0.5 * d2;
+                    }
+                }
             }
         }
         Ok(())

@@ -462,6 +462,7 @@ impl OcpBuilder {
             terms: terms.to_vec(),
             offset,
             weight,
+            huber: None,
         });
         QuadId(self.quads.len() - 1)
     }

@@ -17,7 +17,7 @@ mod layout;
 mod model;
 mod simulate;
 
-pub use assembly::CollocationNlp;
+pub use assembly::{pseudo_huber, CollocationNlp};
 pub use builder::{ElementId, Freedom, OcpBuilder, OcpSpec, QuadId, TranscriptionError};
 pub use layout::Layout;
 pub use model::{CollocationModel, ModelDims, SharedMap};
