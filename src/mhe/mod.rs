@@ -9,6 +9,7 @@
 //! at the one-step prediction where that is missing. A failed solve keeps the previous
 //! parameters, predicts the state one step and drops the warm start.
 
+mod defences;
 mod problem;
 mod settings;
 mod window;
@@ -16,6 +17,7 @@ mod window;
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
+pub use defences::{DefenceCounts, DefenceState, MheDefences};
 pub use problem::MheProblem;
 pub use settings::{GroupValues, MheSettings, SettingsError, StateWeights};
 pub use window::{Window, WindowNode};
@@ -118,6 +120,9 @@ pub struct MheSnapshot {
     pub prev_start: usize,
     /// The last full-window solution, to warm-start the next.
     pub warm: Option<crate::mpc::WarmStartData>,
+    /// The defences' state and counters (absent in states saved before them).
+    #[serde(default)]
+    pub defences: DefenceState,
 }
 
 /// The moving horizon estimator with its window, cached NLPs and warm start.
@@ -132,6 +137,7 @@ pub struct MovingHorizonEstimator {
     prev_nodes: Vec<Vec<f64>>,
     prev_start: usize,
     warm: Option<WarmStart>,
+    defence: DefenceState,
 }
 
 impl MovingHorizonEstimator {
@@ -143,6 +149,7 @@ impl MovingHorizonEstimator {
             prev_nodes: self.prev_nodes.clone(),
             prev_start: self.prev_start,
             warm: self.warm.as_ref().map(Into::into),
+            defences: self.defence.clone(),
         }
     }
 
@@ -158,6 +165,7 @@ impl MovingHorizonEstimator {
         mhe.prev_nodes = snapshot.prev_nodes;
         mhe.prev_start = snapshot.prev_start;
         mhe.warm = snapshot.warm.as_ref().map(Into::into);
+        mhe.defence = snapshot.defences;
         Ok(mhe)
     }
 
@@ -182,6 +190,7 @@ impl MovingHorizonEstimator {
             prev_nodes: Vec::new(),
             prev_start: 0,
             warm: None,
+            defence: DefenceState::default(),
         })
     }
 
@@ -210,6 +219,16 @@ impl MovingHorizonEstimator {
         self.problems.get(&intervals)
     }
 
+    /// How often each defence has acted so far.
+    pub fn defence_counts(&self) -> &DefenceCounts {
+        &self.defence.counts
+    }
+
+    /// The defences' whole state (checkpoint, stuck and gate trackers, counters).
+    pub fn defence_state(&self) -> &DefenceState {
+        &self.defence
+    }
+
     /// Mutable access to a cached NLP (derivative checks, instance files).
     pub fn problem_mut(&mut self, intervals: usize) -> Option<&mut MheProblem> {
         self.problems.get_mut(&intervals)
@@ -223,6 +242,18 @@ impl MovingHorizonEstimator {
         y: &[f64],
         d: &[f64],
         u_prev: Option<&[f64]>,
+    ) -> Result<MheEstimate, MheError> {
+        self.step_limited(y, d, u_prev, None)
+    }
+
+    /// As [`step`](Self::step), with Ipopt's iteration limit replaced by `max_iter` for
+    /// this solve only (fault injection: forced solver failures).
+    pub fn step_limited(
+        &mut self,
+        y: &[f64],
+        d: &[f64],
+        u_prev: Option<&[f64]>,
+        max_iter: Option<u32>,
     ) -> Result<MheEstimate, MheError> {
         let started = Instant::now();
         let n = self.model.n_zones();
@@ -253,6 +284,12 @@ impl MovingHorizonEstimator {
             (Some(u), Some(x_prev)) => self.predict(x_prev, u),
             _ => None,
         };
+        // Defences on the raw data: stuck sensors and outliers become missing values.
+        let defs = self.settings.defences.clone();
+        let mut y_eff = self.defence.screen_stuck(&defs, y, prediction.as_deref());
+        self.defence
+            .gate(&defs, &mut y_eff, prediction.as_deref(), n);
+        let y = y_eff.as_slice();
         self.window.push(
             WindowNode {
                 y: y.to_vec(),
@@ -298,6 +335,9 @@ impl MovingHorizonEstimator {
             && self.prev_nodes.len() == intervals + 1;
         let problem = self.problems.get_mut(&intervals).expect("inserted above");
         let mut options = self.settings.ipopt.clone();
+        if let Some(m) = max_iter {
+            options = options.max_iter(m);
+        }
         let start = if warm {
             let w = self.warm.as_ref().expect("checked");
             let nlp = &problem.nlp;
@@ -349,12 +389,40 @@ impl MovingHorizonEstimator {
             control = control.deadline(started + d);
         }
         let sol = nlp::solve(&mut problem.nlp, &options, &start, control)?;
-        let accepted = sol.status.is_success() && sol.x.iter().all(|v| v.is_finite());
-        let (x_new, nodes) = if accepted {
+        let solved = sol.status.is_success() && sol.x.iter().all(|v| v.is_finite());
+        let candidate = solved.then(|| {
             let nodes: Vec<Vec<f64>> = (0..=intervals)
                 .map(|l| problem.nlp.values(&problem.node_states(l), &sol.x))
                 .collect();
-            self.p_hat = problem.nlp.values(problem.nlp.params(), &sol.x);
+            let p_new = problem.nlp.values(problem.nlp.params(), &sol.x);
+            (nodes, p_new)
+        });
+        // The guard: reject an update whose predictions explode (module `defences`).
+        let checks = defs.guard || defs.max_consecutive_failures > 0;
+        let verdict = match (&candidate, checks) {
+            (Some((nodes, p_new)), true) => Some(self.judge_update(nodes, p_new, intervals)),
+            _ => None,
+        };
+        let accepted = solved && verdict.map_or(true, |v| v.accept || !defs.guard);
+        if solved && !accepted {
+            self.defence.counts.rejected_updates += 1;
+        } else if !solved {
+            self.defence.counts.failed_solves += 1;
+        }
+        let (x_new, nodes) = if let (true, Some((nodes, p_new))) = (accepted, candidate) {
+            if let Some(delta) = defs.huber_delta_k {
+                self.defence.counts.robustified_residuals += nodes[intervals]
+                    .iter()
+                    .zip(y)
+                    .filter(|(x, y)| y.is_finite() && (*x - *y).abs() > delta)
+                    .count();
+            }
+            if verdict.is_some_and(|v| v.replay_rmse_k <= defs.good_replay_rmse_k) {
+                self.defence.last_good = Some(p_new.clone());
+            }
+            self.defence.consecutive_failures = 0;
+            self.defence.any_accepted = true;
+            self.p_hat = p_new;
             self.warm = (intervals == self.settings.horizon).then(|| sol.warm_start());
             (nodes[intervals].clone(), nodes)
         } else {
@@ -370,6 +438,20 @@ impl MovingHorizonEstimator {
                 })
                 .collect();
             nodes.push(guess_new.clone());
+            self.defence.consecutive_failures += 1;
+            let k = defs.max_consecutive_failures;
+            if k > 0 && self.defence.consecutive_failures >= k {
+                // Restore the checkpoint and re-seed: the next window starts cold from
+                // its (filled) measurements.
+                if let Some(good) = &self.defence.last_good {
+                    self.p_hat = good.clone();
+                }
+                self.defence.counts.restores += 1;
+                self.defence.consecutive_failures = 0;
+                nodes = (0..=intervals)
+                    .map(|l| fill_missing(&self.window.node(l).y, None, n))
+                    .collect();
+            }
             (guess_new, nodes)
         };
         self.prev_nodes = nodes;
@@ -389,6 +471,123 @@ impl MovingHorizonEstimator {
         })
     }
 
+    /// Whether the guard would accept the parameters `p_new` as the update of the latest
+    /// solve, judged against the current p̂ with the latest window and node estimates
+    /// (`None` before a window with estimates at all its nodes exists). Every accepted
+    /// solve goes through this check when `defences.guard` is on.
+    pub fn guard_accepts(&self, p_new: &[f64]) -> Option<bool> {
+        let intervals = self.window.intervals();
+        if intervals == 0
+            || p_new.len() != self.p_hat.len()
+            || self.prev_nodes.len() != intervals + 1
+            || self.window.oldest() != Some(self.prev_start)
+        {
+            return None;
+        }
+        let mut s = self.clone_light();
+        s.settings.defences.guard = true;
+        Some(s.judge_update(&self.prev_nodes, p_new, intervals).accept)
+    }
+
+    /// A copy without the cached NLPs (for checks that only simulate).
+    fn clone_light(&self) -> Self {
+        Self {
+            model: self.model.clone(),
+            settings: self.settings.clone(),
+            problems: HashMap::new(),
+            window: self.window.clone(),
+            p_hat: self.p_hat.clone(),
+            prev_nodes: self.prev_nodes.clone(),
+            prev_start: self.prev_start,
+            warm: None,
+            defence: DefenceState::default(),
+        }
+    }
+
+    /// The guard's verdict on the parameters `p_new` with the window's node estimates
+    /// `nodes`, against the current p̂ (see the module `defences`).
+    fn judge_update(&self, nodes: &[Vec<f64>], p_new: &[f64], intervals: usize) -> Verdict {
+        let n = self.model.n_zones();
+        let defs = &self.settings.defences;
+        let meas: Vec<Vec<f64>> = (1..=intervals)
+            .map(|l| self.window.node(l).y.clone())
+            .collect();
+        let replay = |p: &[f64]| -> f64 {
+            let inputs: Vec<&[f64]> = (0..intervals).map(|l| self.window.input(l)).collect();
+            let dist: Vec<&[f64]> = (0..intervals).map(|l| &self.window.node(l).d[..]).collect();
+            match self.model.simulate(
+                p,
+                &nodes[0][..n],
+                &nodes[0][n..],
+                &inputs,
+                &dist,
+                self.settings.dt_s,
+                PREDICTION_SUBSTEPS,
+            ) {
+                Ok(t) => {
+                    let pred: Vec<Vec<f64>> = (1..=intervals)
+                        .map(|k| {
+                            let mut x = t.xc[k].clone();
+                            x.extend_from_slice(&t.xd[k]);
+                            x
+                        })
+                        .collect();
+                    let r = defences::rmse_zones_tsc(&pred, &meas, n);
+                    if pred.iter().flatten().all(|v| v.is_finite()) {
+                        r
+                    } else {
+                        f64::INFINITY
+                    }
+                }
+                Err(_) => f64::INFINITY,
+            }
+        };
+        let (z_lo, z_hi) = self.settings.zone_bounds_c;
+        let (s_lo, s_hi) = self.settings.supply_bounds_c;
+        let x_last = &nodes[intervals];
+        let u_last = self.window.input(intervals - 1);
+        let d_last = &self.window.node(intervals).d[..];
+        let leaves_bounds = |p: &[f64]| -> bool {
+            let steps = defs.prediction_steps.max(1);
+            let inputs = vec![u_last; steps];
+            let dist = vec![d_last; steps];
+            match self.model.simulate(
+                p,
+                &x_last[..n],
+                &x_last[n..],
+                &inputs,
+                &dist,
+                self.settings.dt_s,
+                PREDICTION_SUBSTEPS,
+            ) {
+                Ok(t) => !t.xc.iter().zip(&t.xd).all(|(xc, xd)| {
+                    xc.iter()
+                        .all(|v| v.is_finite() && (z_lo..=z_hi).contains(v))
+                        && xd
+                            .iter()
+                            .all(|v| v.is_finite() && (s_lo..=s_hi).contains(v))
+                }),
+                Err(_) => true,
+            }
+        };
+        let rmse_new = replay(p_new);
+        if !defs.guard {
+            return Verdict {
+                accept: true,
+                replay_rmse_k: rmse_new,
+            };
+        }
+        let rmse_old = replay(&self.p_hat);
+        let exploded = !rmse_new.is_nan()
+            && rmse_new > defs.max_replay_rmse_k
+            && !(rmse_new <= defs.replay_growth * rmse_old);
+        let out = leaves_bounds(p_new) && !leaves_bounds(&self.p_hat);
+        Verdict {
+            accept: !(exploded || out),
+            replay_rmse_k: rmse_new,
+        }
+    }
+
     /// Loads the window's data, x̄ and p̂ into the NLP of `intervals` intervals.
     fn load(&mut self, intervals: usize, x_bar: &[f64]) {
         let n = self.model.n_zones();
@@ -403,6 +602,7 @@ impl MovingHorizonEstimator {
                 if y.is_finite() {
                     nlp.set_quad_offset(q, -y);
                     nlp.set_quad_weight(q, s.pv.for_state(st, n));
+                    nlp.set_quad_huber(q, s.defences.huber_delta_k);
                 } else {
                     nlp.set_quad_offset(q, 0.0);
                     nlp.set_quad_weight(q, 0.0);
@@ -461,6 +661,14 @@ impl MovingHorizonEstimator {
         }
         Some(x)
     }
+}
+
+/// The guard's verdict on one parameter update.
+#[derive(Debug, Clone, Copy)]
+struct Verdict {
+    accept: bool,
+    /// Window replay RMSE of the zones and T_sc with the new parameters, K.
+    replay_rmse_k: f64,
 }
 
 /// The measurement with its missing entries taken from `fallback`, or, without one, from

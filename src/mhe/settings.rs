@@ -29,6 +29,7 @@ use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
+use super::defences::MheDefences;
 use crate::model::learned::ParamGroup;
 use crate::nlp::IpoptOptions;
 
@@ -134,6 +135,9 @@ pub struct MheSettings {
     pub deadline: Option<Duration>,
     /// Ipopt options for every solve.
     pub ipopt: IpoptOptions,
+    /// Outlier, stuck-sensor and parameter-update defences (issue 9, `defences.rs`).
+    #[serde(default)]
+    pub defences: MheDefences,
 }
 
 impl Default for MheSettings {
@@ -167,6 +171,7 @@ impl Default for MheSettings {
             warm_mu_init: 1e-4,
             deadline: None,
             ipopt: IpoptOptions::new().tol(1e-6).max_iter(300),
+            defences: MheDefences::default(),
         }
     }
 }
@@ -251,6 +256,11 @@ impl MheSettings {
         self.ipopt = options;
         self
     }
+    /// Replaces the defences.
+    pub fn defences(mut self, defences: MheDefences) -> Self {
+        self.defences = defences;
+        self
+    }
 
     /// Checks every number (the transcription checks M ≥ 1 and the degree again).
     pub fn validate(&self) -> Result<(), SettingsError> {
@@ -308,6 +318,9 @@ impl MheSettings {
         }
         if !(self.warm_mu_init.is_finite() && self.warm_mu_init > 0.0) {
             return bad("warm_mu_init", self.warm_mu_init, "must be finite and > 0");
+        }
+        if let Err((field, value, reason)) = self.defences.validate() {
+            return bad(field, value, reason);
         }
         Ok(())
     }
