@@ -12,6 +12,28 @@
 //! processes of this program, each replaying the same seeded pre-control phase; their
 //! reports and CSVs are merged into `--out`.
 //!
+//! Fault injection (issue 9; every controller's control period, seeded by `--seed`, so
+//! worker processes inject the same faults): `--faults moderate` switches every fault on
+//! at a moderate rate, and each flag below sets (or overrides) one fault:
+//!
+//! | flag | fault | moderate |
+//! |---|---|---|
+//! | `--fault-dropout P` | each sensor reading missing (NaN) with probability P | 0.01 |
+//! | `--fault-stuck P` `--fault-stuck-samples S` | a random sensor sticks at its value for S samples (default 24), P per sample | 1/576 |
+//! | `--fault-spike P` `--fault-spike-k K` | each reading ±K (default 5 K) with probability P | 0.005 |
+//! | `--fault-t-amb-bias K` `--fault-t-amb-noise K` | ambient forecast (nodes 1..N) bias and Gaussian noise | 1, 0.5 |
+//! | `--fault-gains F` | internal-gain forecast ×(1 ± F) per zone and day | 0.3 |
+//! | `--fault-valve P` `--fault-valve-samples S` | a random reheat valve seizes where it is for S samples (default 72), P per sample | 1/1152 |
+//! | `--fault-solver P` `--fault-solver-iterations N` | each MHE and MPC solve limited to N Ipopt iterations (default 2) with probability P | 0.05 |
+//!
+//! `--mhe-defences auto|off|recommended|all` chooses the estimator's defences
+//! (`recommended`: innovation gate, stuck-sensor detection and the parameter-update
+//! guard; `all` adds the pseudo-Huber loss; `off`: none, bit-identical to the estimator
+//! before them; `auto`, the default: `recommended` when a fault is injected, else `off`). The 30-day run of issue 9 is
+//! `paper_comparison --controllers lbmpc --control-days 30 --faults moderate`.
+//! `summary.json` then has a `faults` section per controller: what was injected and
+//! what the defences did.
+//!
 //! Exit codes: 0 success, 1 a controller or the run failed (finished controllers are
 //! still in the summary), 2 bad input (flags, files, controller names).
 
@@ -22,8 +44,10 @@ use std::time::Instant;
 use clap::Parser;
 use lbmpc::experiment::{
     run_experiment, BuildingSource, ExperimentConfig, ExperimentError, ExperimentHooks,
-    InstanceDump, MonthDay, TerminalBar, WeatherSource, SUMMARY_FILE,
+    FaultConfig, InstanceDump, MheIdentification, MonthDay, TerminalBar, WeatherSource,
+    SUMMARY_FILE,
 };
+use lbmpc::mhe::{MheDefences, MheSettings};
 
 /// Compare supervisory HVAC controllers on the paper's experiment.
 #[derive(Debug, Parser)]
@@ -64,6 +88,95 @@ struct Args {
     /// processes; every worker replays the same seeded pre-control phase.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     jobs: Option<u64>,
+    /// Fault preset: `none` (default) or `moderate` (every fault on; see above).
+    #[arg(long, default_value = "none", value_parser = ["none", "moderate"])]
+    faults: String,
+    /// Probability per reading of a missing (NaN) sensor value.
+    #[arg(long, value_name = "P")]
+    fault_dropout: Option<f64>,
+    /// Probability per sample that a random sensor sticks.
+    #[arg(long, value_name = "P")]
+    fault_stuck: Option<f64>,
+    /// Length of a stuck-sensor episode, samples.
+    #[arg(long, value_name = "S")]
+    fault_stuck_samples: Option<usize>,
+    /// Probability per reading of an outlier spike.
+    #[arg(long, value_name = "P")]
+    fault_spike: Option<f64>,
+    /// Size of a spike, K (random sign).
+    #[arg(long, value_name = "K")]
+    fault_spike_k: Option<f64>,
+    /// Bias of the ambient-temperature forecast, K.
+    #[arg(long, value_name = "K", allow_hyphen_values = true)]
+    fault_t_amb_bias: Option<f64>,
+    /// Standard deviation of the ambient forecast's noise, K.
+    #[arg(long, value_name = "K")]
+    fault_t_amb_noise: Option<f64>,
+    /// Internal-gain forecast off by this fraction (±, per zone and day).
+    #[arg(long, value_name = "F")]
+    fault_gains: Option<f64>,
+    /// Probability per sample that a random reheat valve seizes.
+    #[arg(long, value_name = "P")]
+    fault_valve: Option<f64>,
+    /// Length of a seized-valve episode, samples.
+    #[arg(long, value_name = "S")]
+    fault_valve_samples: Option<usize>,
+    /// Fraction of the MHE and MPC solves run with a tiny iteration limit.
+    #[arg(long, value_name = "P")]
+    fault_solver: Option<f64>,
+    /// That iteration limit.
+    #[arg(long, value_name = "N")]
+    fault_solver_iterations: Option<u32>,
+    /// The estimator's defences: auto (recommended with faults, else off), off,
+    /// recommended (gate, stuck detection, guard) or all (plus the pseudo-Huber loss).
+    #[arg(long, default_value = "auto", value_parser = ["auto", "off", "recommended", "all"])]
+    mhe_defences: String,
+}
+
+impl Args {
+    /// The fault configuration of the flags.
+    fn fault_config(&self) -> FaultConfig {
+        let mut f = if self.faults == "moderate" {
+            FaultConfig::moderate()
+        } else {
+            FaultConfig::default()
+        };
+        let set = |dst: &mut f64, v: Option<f64>| {
+            if let Some(v) = v {
+                *dst = v;
+            }
+        };
+        set(&mut f.dropout_rate, self.fault_dropout);
+        set(&mut f.stuck_rate, self.fault_stuck);
+        set(&mut f.spike_rate, self.fault_spike);
+        set(&mut f.spike_k, self.fault_spike_k);
+        set(&mut f.forecast_t_amb_bias_k, self.fault_t_amb_bias);
+        set(&mut f.forecast_t_amb_noise_k, self.fault_t_amb_noise);
+        set(&mut f.forecast_gains_error, self.fault_gains);
+        set(&mut f.valve_stuck_rate, self.fault_valve);
+        set(&mut f.solver_failure_rate, self.fault_solver);
+        if let Some(v) = self.fault_stuck_samples {
+            f.stuck_samples = v;
+        }
+        if let Some(v) = self.fault_valve_samples {
+            f.valve_stuck_samples = v;
+        }
+        if let Some(v) = self.fault_solver_iterations {
+            f.solver_failure_iterations = v;
+        }
+        f
+    }
+
+    /// The estimator's defences of `--mhe-defences`.
+    fn defences(&self) -> MheDefences {
+        match self.mhe_defences.as_str() {
+            "off" => MheDefences::off(),
+            "recommended" => MheDefences::recommended(),
+            "all" => MheDefences::all(),
+            _ if self.fault_config().is_active() => MheDefences::recommended(),
+            _ => MheDefences::off(),
+        }
+    }
 }
 
 /// Rough relative cost of a week of each controller, to balance the workers.
@@ -192,8 +305,13 @@ fn parse_month_day(s: &str) -> Result<MonthDay, String> {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    let faults = args.fault_config();
     let mut hooks = ExperimentHooks {
         progress: Box::new(TerminalBar::new()),
+        identification: Some(Box::new(MheIdentification {
+            settings: MheSettings::default().defences(args.defences()),
+            ..MheIdentification::default()
+        })),
         ..ExperimentHooks::default()
     };
     let cfg = ExperimentConfig {
@@ -218,6 +336,7 @@ fn main() -> ExitCode {
             dir,
             every: args.every as usize,
         }),
+        faults,
         ..ExperimentConfig::default()
     };
     let clock = Instant::now();
@@ -261,6 +380,18 @@ fn main() -> ExitCode {
                 sc.seed
             );
             print!("{}", summary.table());
+            for (name, f) in &summary.faults {
+                println!(
+                    "{name} faults: {}",
+                    serde_json::to_string(&f.injected).unwrap_or_default()
+                );
+                if let Some(d) = &f.defences {
+                    println!(
+                        "{name} defences: {}",
+                        serde_json::to_string(d).unwrap_or_default()
+                    );
+                }
+            }
             println!(
                 "wrote {} and {} CSV file(s) in {:.1} s",
                 cfg.out_dir.join(SUMMARY_FILE).display(),

@@ -6,8 +6,8 @@ use std::time::Instant;
 use crate::plant::{PlantMeasurement, Simulator};
 
 use super::{
-    Decision, Environment, ExperimentError, Forecast, SampleContext, SampleRecord,
-    SupervisoryController,
+    Decision, Environment, ExperimentError, FaultInjector, Forecast, SampleContext, SampleRecord,
+    SolverFaults, SupervisoryController,
 };
 
 /// Where a loop starts: the measurement at its first sample and the input applied before.
@@ -42,6 +42,25 @@ pub fn run_closed_loop(
     n_samples: usize,
     on_step: &mut dyn FnMut(&Step<'_>) -> Result<(), ExperimentError>,
 ) -> Result<LoopStart, ExperimentError> {
+    run_closed_loop_with_faults(
+        sim, env, forecast, controller, start, n_samples, None, on_step,
+    )
+}
+
+/// As [`run_closed_loop`], with `faults` injected (see `faults.rs`): the controller sees
+/// the faulted measurement and forecast and the forced iteration limits, the plant gets
+/// the seized valves; the record (CSV, KPIs) keeps the true values.
+#[allow(clippy::too_many_arguments)]
+pub fn run_closed_loop_with_faults(
+    sim: &mut Simulator,
+    env: &Environment,
+    forecast: &Forecast,
+    controller: &mut dyn SupervisoryController,
+    start: LoopStart,
+    n_samples: usize,
+    mut faults: Option<&mut FaultInjector>,
+    on_step: &mut dyn FnMut(&Step<'_>) -> Result<(), ExperimentError>,
+) -> Result<LoopStart, ExperimentError> {
     let name = controller.name().to_string();
     let horizon = controller.horizon();
     let dt_s = sim.config().dt_s;
@@ -59,13 +78,41 @@ pub fn run_closed_loop(
                 value: format!("{} nodes", forecast.len()),
                 reason: format!("sample {k} of `{name}` needs nodes up to {}", k + horizon),
             })?;
+        let faulted_measurement;
+        let faulted_forecast;
+        let mut solver_faults = SolverFaults::default();
+        let (seen, seen_view) = match faults.as_deref_mut() {
+            None => (&measurement, view),
+            Some(f) => {
+                let mut m = measurement.clone();
+                m.measured = f.sensors(k, &measurement.measured);
+                faulted_measurement = m;
+                let v = if f.forecast_active() {
+                    let offsets = f.t_amb_offsets(k, horizon);
+                    let t0 = view.t_s(0);
+                    let dt = forecast.dt_s();
+                    let fref: &FaultInjector = f;
+                    let gains = |l: usize, i: usize| fref.gain_factor(t0 + l as f64 * dt, i);
+                    faulted_forecast = forecast
+                        .perturbed_window(k, horizon, &offsets, &gains)
+                        .expect("the view exists");
+                    faulted_forecast.view(0, horizon).expect("whole window")
+                } else {
+                    view
+                };
+                f.valves(k, sim);
+                solver_faults = f.solver(k);
+                (&faulted_measurement, v)
+            }
+        };
         let ctx = SampleContext {
             k,
             t_s,
             dt_s,
-            measurement: &measurement,
+            measurement: seen,
             u_prev: &u_prev,
-            forecast: view,
+            forecast: seen_view,
+            solver_faults,
         };
         let clock = Instant::now();
         let decision = controller
@@ -78,6 +125,13 @@ pub fn run_closed_loop(
             })?;
         let compute_ms = clock.elapsed().as_secs_f64() * 1e3;
         check_decision(&name, k, &decision.u, n_u)?;
+        if let Some(f) = faults.as_deref_mut() {
+            f.count_solves(
+                solver_faults,
+                decision.mhe.is_some(),
+                decision.mpc.is_some(),
+            );
+        }
         let next = sim
             .advance(&decision.u, env)
             .map_err(|source| ExperimentError::Simulator {

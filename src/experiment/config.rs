@@ -161,6 +161,9 @@ pub struct ExperimentConfig {
     /// Write the optimising controllers' problem instances here (`--dump-instances`).
     #[serde(default)]
     pub dump_instances: Option<InstanceDump>,
+    /// Faults injected into every controller's control period (default: none).
+    #[serde(default)]
+    pub faults: super::FaultConfig,
 }
 
 /// Where and how often the MPCs write their problem instances during a run.
@@ -187,6 +190,7 @@ impl Default for ExperimentConfig {
             initial_temperature_c: 24.0,
             simulator: SimulatorConfig::default(),
             dump_instances: None,
+            faults: super::FaultConfig::default(),
         }
     }
 }
@@ -220,6 +224,7 @@ impl ExperimentConfig {
                 "lbmpc identifies its model first: give at least one identification day",
             ));
         }
+        self.faults.validate()?;
         if !self.initial_temperature_c.is_finite() {
             return Err(ExperimentError::config(
                 "initial_temperature_c",

@@ -25,6 +25,8 @@ pub struct SampleContext<'a> {
     pub u_prev: &'a [f64],
     /// Forecast at nodes 0..=horizon from t_k.
     pub forecast: ForecastView<'a>,
+    /// Iteration limits forced on this sample's solves (fault injection; usually none).
+    pub solver_faults: super::SolverFaults,
 }
 
 /// Figures of one optimisation (MPC or MHE) for the per-sample statistics.
@@ -87,6 +89,11 @@ pub trait SupervisoryController {
     }
     /// The input for sample k.
     fn decide(&mut self, ctx: &SampleContext<'_>) -> Result<Decision, ControllerError>;
+    /// What the estimator's defences did since the controller was built (estimating
+    /// controllers; `None` for the others).
+    fn defence_counts(&self) -> Option<crate::mhe::DefenceCounts> {
+        None
+    }
 }
 
 /// A rule-based baseline (DESIGN.md §9) as a supervisory controller: it reads the

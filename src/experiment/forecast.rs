@@ -84,6 +84,50 @@ impl Forecast {
         self.dt_s
     }
 
+    /// An owned copy of nodes `first..=first + horizon` (a forecast of `horizon + 1`
+    /// nodes from t_first) with forecast errors: `t_amb_offset_c[l]` added to T_amb at
+    /// node l and Q_occ,i at node l multiplied by `gain_factor(l, i)`. `None` if the nodes
+    /// run past the end. Fault injection uses it; the schedule columns are copied as they
+    /// are.
+    pub fn perturbed_window(
+        &self,
+        first: usize,
+        horizon: usize,
+        t_amb_offset_c: &[f64],
+        gain_factor: &dyn Fn(usize, usize) -> f64,
+    ) -> Option<Forecast> {
+        if first + horizon >= self.len() {
+            return None;
+        }
+        let n = self.n_zones;
+        let r = first..first + horizon + 1;
+        let z = first * n..(first + horizon + 1) * n;
+        let mut f = Forecast {
+            t0_s: self.t_s(first),
+            dt_s: self.dt_s,
+            n_zones: n,
+            t_amb_c: self.t_amb_c[r.clone()].to_vec(),
+            ghi_w_per_m2: self.ghi_w_per_m2[r.clone()].to_vec(),
+            dni_w_per_m2: self.dni_w_per_m2[r.clone()].to_vec(),
+            dhi_w_per_m2: self.dhi_w_per_m2[r.clone()].to_vec(),
+            facade_w_per_m2: self.facade_w_per_m2[z.clone()].to_vec(),
+            q_occ_w: self.q_occ_w[z].to_vec(),
+            band: self.band[r.clone()].to_vec(),
+            band_strict: self.band_strict[r.clone()].to_vec(),
+            t_sc_upper_strict_c: self.t_sc_upper_strict_c[r.clone()].to_vec(),
+            occupied: self.occupied[r].to_vec(),
+        };
+        for (t, o) in f.t_amb_c.iter_mut().zip(t_amb_offset_c) {
+            *t += o;
+        }
+        for l in 0..=horizon {
+            for i in 0..n {
+                f.q_occ_w[l * n + i] *= gain_factor(l, i);
+            }
+        }
+        Some(f)
+    }
+
     /// Nodes `first..=first + horizon`, or `None` if they run past the end.
     pub fn view(&self, first: usize, horizon: usize) -> Option<ForecastView<'_>> {
         (first + horizon < self.len()).then_some(ForecastView {

@@ -16,7 +16,7 @@ use crate::excitation::Multisine;
 use crate::identification::{
     run_identification, IdentificationConfig, IdentificationError, IdentificationPlant, StateSample,
 };
-use crate::mhe::{MheSettings, MovingHorizonEstimator};
+use crate::mhe::{DefenceCounts, MheSettings, MovingHorizonEstimator};
 use crate::model::{LearnedModel, LearnedModelSpec, MapForm};
 use crate::mpc::{EconomicMpc, ModelKind, MpcForecast, MpcInput, MpcSettings};
 use crate::plant::Simulator;
@@ -172,6 +172,8 @@ impl PreControl for MheIdentification {
 /// The learning-based MPC: MHE estimate and parameters, learned-model economic MPC.
 pub struct LbmpcController {
     mhe: MovingHorizonEstimator,
+    /// The defence counters at the hand-off (the identification phase's share).
+    defences_at_start: DefenceCounts,
     mpc: RecordedMpc,
     fallback: RbcController,
 }
@@ -207,6 +209,7 @@ impl LbmpcController {
         let mpc =
             EconomicMpc::new(model, settings).map_err(|e| ControllerError::Other(Box::new(e)))?;
         Ok(Self {
+            defences_at_start: handoff.mhe.defence_counts().clone(),
             mhe: handoff.mhe.clone(),
             mpc: RecordedMpc::new(mpc, setup, ModelKind::Learned { spec }, "lbmpc")?,
             fallback: RbcController::new(RbcKind::Paper, setup.env.n_zones()),
@@ -233,7 +236,7 @@ impl SupervisoryController for LbmpcController {
         d.extend_from_slice(view.q_occ_w(0));
         let est = self
             .mhe
-            .step(&y, &d, Some(ctx.u_prev))
+            .step_limited(&y, &d, Some(ctx.u_prev), ctx.solver_faults.mhe_max_iter)
             .map_err(|e| ControllerError::Other(Box::new(e)))?;
         let forecast = learned_forecast(view);
         let input = MpcInput {
@@ -243,7 +246,9 @@ impl SupervisoryController for LbmpcController {
             u_prev: ctx.u_prev,
             forecast: &forecast,
         };
-        let step = self.mpc.step(ctx.k, ctx.t_s, &input)?;
+        let step = self
+            .mpc
+            .step(ctx.k, ctx.t_s, &input, ctx.solver_faults.mpc_max_iter)?;
         let mut decision = decision_from_step(step, &mut self.fallback, ctx)?;
         decision.mhe = Some(SolveStats {
             wall_ms: est.wall_time.as_secs_f64() * 1e3,
@@ -254,5 +259,9 @@ impl SupervisoryController for LbmpcController {
             warm: est.warm,
         });
         Ok(decision)
+    }
+
+    fn defence_counts(&self) -> Option<DefenceCounts> {
+        Some(self.mhe.defence_counts().since(&self.defences_at_start))
     }
 }

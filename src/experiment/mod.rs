@@ -8,6 +8,7 @@ mod config;
 mod controller;
 mod environment;
 mod error;
+mod faults;
 mod forecast;
 mod kpi;
 mod lbmpc;
@@ -19,13 +20,14 @@ mod runner;
 mod summary;
 mod trajectory;
 
-pub use closed_loop::{run_closed_loop, LoopStart, Step};
+pub use closed_loop::{run_closed_loop, run_closed_loop_with_faults, LoopStart, Step};
 pub use config::{BuildingSource, ExperimentConfig, InstanceDump, MonthDay, WeatherSource};
 pub use controller::{
     ControllerError, Decision, RbcController, SampleContext, SolveStats, SupervisoryController,
 };
 pub use environment::Environment;
 pub use error::ExperimentError;
+pub use faults::{FaultConfig, FaultCounts, FaultInjector, FaultReport, SolverFaults};
 pub use forecast::{Forecast, ForecastView};
 pub use kpi::{
     discomfort, percentile_sorted, savings_pct, DiscomfortMeter, IterationSpread, SolveLog, Spread,

@@ -82,10 +82,23 @@ impl RecordedMpc {
         k: usize,
         t_s: f64,
         input: &MpcInput<'_>,
+        max_iter: Option<u32>,
     ) -> Result<MpcStep, ControllerError> {
         let dump = self.dump.as_ref().filter(|d| k % d.every.max(1) == 0);
         let warm_start = dump.and_then(|_| self.mpc.next_warm_start());
-        let step = self.mpc.step(input).map_err(other)?;
+        let step = match max_iter {
+            None => self.mpc.step(input).map_err(other)?,
+            Some(m) => {
+                // A forced solver failure: this solve only, with a tiny iteration limit.
+                let saved = self.mpc.settings().clone();
+                let mut limited = saved.clone();
+                limited.ipopt = limited.ipopt.max_iter(m);
+                self.mpc.set_settings(limited);
+                let step = self.mpc.step(input);
+                self.mpc.set_settings(saved);
+                step.map_err(other)?
+            }
+        };
         if let Some(d) = dump {
             let inst = MpcInstance::new(
                 &self.building,
@@ -142,7 +155,9 @@ impl SupervisoryController for ExmpcController {
             u_prev: ctx.u_prev,
             forecast: &forecast,
         };
-        let step = self.mpc.step(ctx.k, ctx.t_s, &input)?;
+        let step = self
+            .mpc
+            .step(ctx.k, ctx.t_s, &input, ctx.solver_faults.mpc_max_iter)?;
         decision_from_step(step, &mut self.fallback, ctx)
     }
 }

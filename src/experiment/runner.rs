@@ -11,10 +11,11 @@ use crate::controller::RbcKind;
 use crate::plant::Simulator;
 
 use super::{
-    run_closed_loop, ControllerFailure, ControllerRegistry, ControllerSetup, ControllerSummary,
-    DiscomfortMeter, Environment, ExperimentConfig, ExperimentError, Forecast, IpoptIterations,
-    IterationSpread, LoopStart, PreControl, PreControlOutcome, PreControlSpan, Progress,
-    RbcPreControl, Scenario, Silent, SolveLog, SolveMs, Spread, Summary, TrajectoryWriter,
+    run_closed_loop_with_faults, ControllerFailure, ControllerRegistry, ControllerSetup,
+    ControllerSummary, DiscomfortMeter, Environment, ExperimentConfig, ExperimentError,
+    FaultConfig, FaultInjector, FaultReport, Forecast, IpoptIterations, IterationSpread, LoopStart,
+    PreControl, PreControlOutcome, PreControlSpan, Progress, RbcPreControl, Scenario, Silent,
+    SolveLog, SolveMs, Spread, Summary, TrajectoryWriter,
 };
 
 /// File name of the report in the output directory.
@@ -128,12 +129,16 @@ pub fn run_experiment(
         out_dir: cfg.out_dir.clone(),
         seed: cfg.seed,
         dump_instances: cfg.dump_instances.clone(),
+        faults: cfg.faults.clone(),
     };
     for name in &cfg.controllers {
         summary.run_order.push(name.clone());
         match run.controller(name, &mut hooks.registry, hooks.progress.as_mut()) {
-            Ok(s) => {
+            Ok((s, report)) => {
                 summary.controllers.insert(name.clone(), s);
+                if let Some(r) = report {
+                    summary.faults.insert(name.clone(), r);
+                }
             }
             Err((e, samples_done)) => {
                 summary.errors.insert(
@@ -161,6 +166,7 @@ struct ControlRun<'a> {
     out_dir: PathBuf,
     seed: u64,
     dump_instances: Option<super::InstanceDump>,
+    faults: FaultConfig,
 }
 
 /// Meters of one controller's run.
@@ -183,7 +189,7 @@ impl ControlRun<'_> {
         name: &str,
         registry: &mut ControllerRegistry,
         progress: &mut dyn Progress,
-    ) -> Result<ControllerSummary, (ExperimentError, usize)> {
+    ) -> Result<(ControllerSummary, Option<FaultReport>), (ExperimentError, usize)> {
         let clock = Instant::now();
         let setup = ControllerSetup {
             env: self.env,
@@ -228,7 +234,11 @@ impl ControlRun<'_> {
             samples: 0,
         };
         progress.start(name, self.n_samples as u64, self.samples_per_day as u64);
-        let result = run_closed_loop(
+        let mut injector = self
+            .faults
+            .is_active()
+            .then(|| FaultInjector::new(self.faults.clone(), self.seed, self.env.n_zones()));
+        let result = run_closed_loop_with_faults(
             &mut sim,
             self.env,
             &forecast,
@@ -238,6 +248,7 @@ impl ControlRun<'_> {
                 u_prev: self.outcome.u_last.clone(),
             },
             self.n_samples,
+            injector.as_mut(),
             &mut |step| {
                 let r = &step.record;
                 csv.write(r)?;
@@ -268,7 +279,16 @@ impl ControlRun<'_> {
         let flushed = csv.flush();
         result.map_err(|e| (e, m.samples))?;
         flushed.map_err(|e| (e, m.samples))?;
-        Ok(m.summary(dt_s, clock.elapsed().as_secs_f64(), csv_name))
+        let defences = controller.defence_counts();
+        let report = (injector.is_some() || defences.is_some()).then(|| FaultReport {
+            config: self.faults.clone(),
+            injected: injector.map(|f| f.counts().clone()).unwrap_or_default(),
+            defences,
+        });
+        Ok((
+            m.summary(dt_s, clock.elapsed().as_secs_f64(), csv_name),
+            report,
+        ))
     }
 }
 

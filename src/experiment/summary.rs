@@ -133,6 +133,10 @@ pub struct Summary {
     /// Controllers that failed.
     #[serde(skip_serializing_if = "BTreeMap::is_empty", default)]
     pub errors: BTreeMap<String, ControllerFailure>,
+    /// Per controller: the faults injected and what the estimator's defences did (only
+    /// for runs with faults, or controllers with defences).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty", default)]
+    pub faults: BTreeMap<String, super::FaultReport>,
 }
 
 /// The baseline of the savings.
@@ -149,6 +153,7 @@ impl Summary {
             savings_vs_rbc_pct: BTreeMap::new(),
             identification: None,
             errors: BTreeMap::new(),
+            faults: BTreeMap::new(),
         }
     }
 
@@ -162,6 +167,7 @@ impl Summary {
         for p in it {
             out.controllers.extend(p.controllers);
             out.errors.extend(p.errors);
+            out.faults.extend(p.faults);
             if out.identification.is_none() {
                 out.identification = p.identification;
             }

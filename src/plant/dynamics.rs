@@ -28,6 +28,8 @@ pub struct PlantDynamics {
     p: PlantParams,
     l: PlantLayout,
     mode: ValveMode,
+    /// Reheat valves seized at their position (fault injection; `eval` only).
+    frozen_v_h: Vec<bool>,
     sat: SmoothSaturation,
     /// Flow weights w_i = m_i / m_tot of the return air.
     w: Vec<f64>,
@@ -138,6 +140,7 @@ impl PlantDynamics {
             p: params,
             l,
             mode,
+            frozen_v_h: vec![false; n],
             w,
             nbrs,
             jac_pattern,
@@ -155,6 +158,18 @@ impl PlantDynamics {
     /// The vector layouts.
     pub fn layout(&self) -> PlantLayout {
         self.l
+    }
+
+    /// Seizes (`true`) or frees zone `zone`'s reheat valve: a seized valve and its
+    /// integrator stop moving. A fault of the simulated plant: only `eval` honours it
+    /// (the derivatives describe the healthy plant, which is what EXMPC models).
+    pub fn set_reheat_valve_frozen(&mut self, zone: usize, frozen: bool) {
+        self.frozen_v_h[zone] = frozen;
+    }
+
+    /// Whether zone `zone`'s reheat valve is seized.
+    pub fn reheat_valve_frozen(&self, zone: usize) -> bool {
+        self.frozen_v_h[zone]
     }
 
     /// The valve mode.
@@ -272,6 +287,10 @@ impl SmoothMap for PlantDynamics {
                     let s_h = self.sat.value(z_h);
                     y[l.i_h(i)] = p.k_h_per_k / p.ti_h_s * e_h + (s_h - z_h) / p.t_aw_s;
                     y[l.v_h(i)] = (s_h - z[l.v_h(i)]) / p.tau_s;
+                    if self.frozen_v_h[i] {
+                        y[l.i_h(i)] = 0.0;
+                        y[l.v_h(i)] = 0.0;
+                    }
                 }
             }
         }

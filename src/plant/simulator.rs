@@ -335,6 +335,12 @@ impl Simulator {
     pub fn params(&self) -> &PlantParams {
         self.dynamics.params()
     }
+    /// Seizes or frees zone `zone`'s reheat valve at its current position (fault
+    /// injection; see `PlantDynamics::set_reheat_valve_frozen`).
+    pub fn set_reheat_valve_frozen(&mut self, zone: usize, frozen: bool) {
+        self.dynamics.set_reheat_valve_frozen(zone, frozen);
+    }
+
     /// The right-hand side being integrated.
     pub fn dynamics(&self) -> &PlantDynamics {
         &self.dynamics
