@@ -580,7 +580,7 @@ impl MovingHorizonEstimator {
         let rmse_old = replay(&self.p_hat);
         let exploded = !rmse_new.is_nan()
             && rmse_new > defs.max_replay_rmse_k
-            && !(rmse_new <= defs.replay_growth * rmse_old);
+            && (rmse_old.is_nan() || rmse_new > defs.replay_growth * rmse_old);
         let out = leaves_bounds(p_new) && !leaves_bounds(&self.p_hat);
         Verdict {
             accept: !(exploded || out),
