@@ -21,7 +21,7 @@ pub use settings::{GroupValues, MheSettings, SettingsError, StateWeights};
 pub use window::{Window, WindowNode};
 
 use crate::model::LearnedModel;
-use crate::nlp::{self, SolveControl, SolveError, SolveStatus, StartPoint, WarmStart};
+use crate::nlp::{self, SolveControl, SolveError, SolveStats, SolveStatus, StartPoint, WarmStart};
 use crate::transcription::{Src, TranscriptionError};
 
 /// RK4 steps per sample of the one-step predictions that seed new nodes.
@@ -52,6 +52,8 @@ pub struct MheEstimate {
     pub window: usize,
     /// Whether the solve was warm-started from the shifted previous solution.
     pub warm: bool,
+    /// Where the solve's time went (callbacks versus Ipopt), `None` without a solve.
+    pub stats: Option<SolveStats>,
 }
 
 impl MheEstimate {
@@ -277,6 +279,7 @@ impl MovingHorizonEstimator {
                 objective: f64::NAN,
                 window: 0,
                 warm: false,
+                stats: None,
             });
         }
         if !self.problems.contains_key(&intervals) {
@@ -386,6 +389,7 @@ impl MovingHorizonEstimator {
             objective: sol.objective,
             window: intervals,
             warm,
+            stats: Some(sol.stats),
         })
     }
 

@@ -17,7 +17,7 @@ pub use problem::{MpcProblem, J_PER_KWH};
 pub use settings::MpcSettings;
 
 use crate::model::HvacModel;
-use crate::nlp::{self, SolveControl, SolveStatus, StartPoint, WarmStart};
+use crate::nlp::{self, SolveControl, SolveStats, SolveStatus, StartPoint, WarmStart};
 use crate::transcription::{simulate, TranscriptionError};
 
 /// What the MPC knows about the next N samples.
@@ -83,6 +83,8 @@ pub struct MpcStep {
     pub predicted_zones_c: Vec<Vec<f64>>,
     /// The solver's error when it could not run at all (a bad problem, a panic).
     pub error: Option<String>,
+    /// Where the solve's time went (callbacks versus Ipopt), when it ran.
+    pub stats: Option<SolveStats>,
 }
 
 /// Errors that stop an MPC from being built or stepped (not solver failures: those are
@@ -350,6 +352,7 @@ impl EconomicMpc {
         let n_h = self.settings.horizon;
         let n = self.problem.n_zones;
         let error = result.as_ref().err().map(|e| e.to_string());
+        let stats = result.as_ref().ok().map(|s| s.stats);
         let (status, code, iterations, objective, x) = match result {
             Ok(sol) => {
                 let ok = sol.status.is_success();
@@ -410,6 +413,7 @@ impl EconomicMpc {
             plan,
             predicted_zones_c: predicted,
             error,
+            stats,
         })
     }
 }

@@ -16,7 +16,7 @@ use ipopt_sys::{Bool, Index, Number, UserDataPtr};
 
 use super::solution::MAX_RECORDED_FAILURES;
 use super::structure::Structure;
-use super::{Callback, EvalError, EvalFailure, IterationInfo, Nlp};
+use super::{Callback, EvalError, EvalFailure, IterationInfo, Nlp, SolveStats};
 
 const TRUE: Bool = 1;
 const FALSE: Bool = 0;
@@ -42,6 +42,7 @@ pub(crate) struct CallbackState<'a> {
     pub panic: Option<PanicRecord>,
     pub failures: Vec<EvalFailure>,
     pub failure_count: usize,
+    pub stats: SolveStats,
 }
 
 impl<'a> CallbackState<'a> {
@@ -61,6 +62,7 @@ impl<'a> CallbackState<'a> {
             panic: None,
             failures: Vec::new(),
             failure_count: 0,
+            stats: SolveStats::default(),
         }
     }
 
@@ -91,7 +93,13 @@ impl<'a> CallbackState<'a> {
         }
         let structure = self.structure;
         let nlp = &mut *self.nlp;
-        match catch_unwind(AssertUnwindSafe(|| f(nlp, structure))) {
+        let started = Instant::now();
+        let result = catch_unwind(AssertUnwindSafe(|| f(nlp, structure)));
+        if let Some(c) = self.stats.slot(callback) {
+            c.calls += 1;
+            c.time += started.elapsed();
+        }
+        match result {
             Ok(Ok(())) => TRUE,
             Ok(Err(e)) => {
                 self.record_failure(callback, e.message);

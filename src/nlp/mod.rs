@@ -31,7 +31,8 @@ pub use options::{
 };
 pub use problem::{Bounds, EvalError, EvalResult, Nlp, NlpDims, Sparsity};
 pub use solution::{
-    Callback, EvalFailure, IterationInfo, Solution, StartPoint, WarmStart, MAX_RECORDED_FAILURES,
+    CallStats, Callback, EvalFailure, IterationInfo, Solution, SolveStats, StartPoint, WarmStart,
+    MAX_RECORDED_FAILURES,
 };
 pub use solver::{solve, validate_options, IpoptSolver, SolveControl, IPOPT_LOCK};
 pub use status::{Limit, SolveStatus, Stall};

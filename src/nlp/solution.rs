@@ -142,6 +142,77 @@ pub struct Solution {
     pub eval_failures: Vec<EvalFailure>,
     /// Number of failed evaluations in total.
     pub eval_failure_count: usize,
+    /// Callback counts and times, set-up and solve time.
+    pub stats: SolveStats,
+}
+
+/// Calls of one user callback during a solve and the wall time spent in them.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CallStats {
+    /// Number of calls (structure calls of the Jacobian and Hessian included).
+    pub calls: usize,
+    /// Wall time inside the callback (our code, not Ipopt's).
+    pub time: Duration,
+}
+
+/// Where the time of one solve went: our evaluation callbacks versus Ipopt's own work.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SolveStats {
+    /// `Nlp::objective`.
+    pub objective: CallStats,
+    /// `Nlp::gradient`.
+    pub gradient: CallStats,
+    /// `Nlp::constraints`.
+    pub constraints: CallStats,
+    /// `Nlp::jacobian_values` (and the structure call).
+    pub jacobian: CallStats,
+    /// `Nlp::hessian_values` (and the structure call).
+    pub hessian: CallStats,
+    /// Before `IpoptSolve`: reading and validating the structure, copying the start,
+    /// creating the Ipopt problem and applying the options (lock wait excluded).
+    pub setup: Duration,
+    /// Wall time of `IpoptSolve` (callbacks included).
+    pub solve: Duration,
+}
+
+impl SolveStats {
+    /// The five evaluation callbacks as (name, stats).
+    pub fn callbacks(&self) -> [(&'static str, CallStats); 5] {
+        [
+            ("objective", self.objective),
+            ("gradient", self.gradient),
+            ("constraints", self.constraints),
+            ("jacobian", self.jacobian),
+            ("hessian", self.hessian),
+        ]
+    }
+
+    /// Total time in our evaluation callbacks.
+    pub fn callback_time(&self) -> Duration {
+        self.callbacks().iter().map(|(_, c)| c.time).sum()
+    }
+
+    /// Time inside `IpoptSolve` that was not spent in our callbacks (Ipopt's linear
+    /// algebra, line search, the trampolines' checks).
+    pub fn ipopt_time(&self) -> Duration {
+        self.solve.saturating_sub(self.callback_time())
+    }
+
+    /// Set-up plus solve: the wall time of the `solve` call without the lock wait.
+    pub fn total(&self) -> Duration {
+        self.setup + self.solve
+    }
+
+    pub(crate) fn slot(&mut self, cb: Callback) -> Option<&mut CallStats> {
+        match cb {
+            Callback::Objective => Some(&mut self.objective),
+            Callback::Gradient => Some(&mut self.gradient),
+            Callback::Constraints => Some(&mut self.constraints),
+            Callback::Jacobian => Some(&mut self.jacobian),
+            Callback::Hessian => Some(&mut self.hessian),
+            Callback::Intermediate => None,
+        }
+    }
 }
 
 /// How many evaluation failures a [`Solution`] keeps verbatim.

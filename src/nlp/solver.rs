@@ -24,7 +24,7 @@ use ipopt_sys as ffi;
 use super::callbacks::{self, CallbackState, IterationCallback};
 use super::structure::{check_finite, check_len, Structure};
 use super::{
-    IpoptOptions, Nlp, OptionValue, Solution, SolveError, SolveStatus, StartPoint,
+    IpoptOptions, Nlp, OptionValue, Solution, SolveError, SolveStats, SolveStatus, StartPoint,
     SOLVER_OWNED_OPTIONS,
 };
 
@@ -341,6 +341,7 @@ pub fn solve(
     unsafe { ffi::SetIntermediateCallback(handle.0, Some(callbacks::intermediate)) };
 
     let started = Instant::now();
+    let setup = started.duration_since(entered).saturating_sub(lock_wait);
     // SAFETY: x, g, lambda, z_L, z_U have lengths n, m, m, n, n as Ipopt expects; `state`
     // outlives the call and is used by nothing else while Ipopt runs; the lock is held.
     let code = unsafe {
@@ -380,5 +381,10 @@ pub fn solve(
         lock_wait,
         eval_failures: std::mem::take(&mut state.failures),
         eval_failure_count: state.failure_count,
+        stats: SolveStats {
+            setup,
+            solve: solve_time,
+            ..state.stats
+        },
     })
 }
