@@ -202,6 +202,12 @@ impl MovingHorizonEstimator {
         &self.p_hat
     }
 
+    /// Drops the stored solution, so that the next full-window step starts cold (from the
+    /// previous estimates, without multipliers), as after a failed solve.
+    pub fn forget_warm_start(&mut self) {
+        self.warm = None;
+    }
+
     /// The measurement window.
     pub fn window(&self) -> &Window {
         &self.window
