@@ -295,12 +295,36 @@ impl EconomicMpc {
     fn cold_guess(&mut self, input: &MpcInput<'_>) {
         let n_h = self.settings.horizon;
         let inputs = vec![input.u_prev.to_vec(); n_h];
+        self.guess_from_inputs(input, &inputs);
+        let p = &mut self.problem;
+        for k in 0..n_h {
+            for (s, &v) in p.nlp.input(k).to_vec().iter().zip(input.u_prev) {
+                p.nlp.set_value(*s, v);
+            }
+        }
+    }
+
+    /// Repairs the primal part of a warm start: states simulated under its planned
+    /// inputs from the loaded initial state, slacks at the violations (inputs kept).
+    fn repair_warm_start(&mut self, input: &MpcInput<'_>, w: &mut WarmStart) {
+        let n_h = self.settings.horizon;
+        let nlp = &self.problem.nlp;
+        let inputs: Vec<Vec<f64>> = (0..n_h).map(|k| nlp.values(nlp.input(k), &w.x)).collect();
+        self.problem.nlp.set_initial_point(&w.x);
+        self.guess_from_inputs(input, &inputs);
+        w.x = crate::nlp::Nlp::initial_point(&self.problem.nlp);
+    }
+
+    /// Sets the starting point's states from a simulation under `inputs` and the slacks
+    /// at the resulting comfort violations.
+    fn guess_from_inputs(&mut self, input: &MpcInput<'_>, inputs: &[Vec<f64>]) {
+        let n_h = self.settings.horizon;
         let taus = self.problem.nlp.point_taus();
         let traj = simulate(
             self.model.as_ref(),
             input.xc,
             input.xd,
-            &inputs,
+            inputs,
             input.params,
             &input.forecast.disturbances,
             self.settings.dt_s,
@@ -309,11 +333,6 @@ impl EconomicMpc {
         );
         let p = &mut self.problem;
         p.nlp.set_guess_from_trajectory(&traj);
-        for k in 0..n_h {
-            for (s, &v) in p.nlp.input(k).to_vec().iter().zip(input.u_prev) {
-                p.nlp.set_value(*s, v);
-            }
-        }
         for l in 1..=n_h {
             let (lo, hi) = input.forecast.comfort_c[l];
             for (i, &(s_lo, s_hi)) in p.slacks[l - 1].clone().iter().enumerate() {
@@ -337,8 +356,17 @@ impl EconomicMpc {
         let warm = self.settings.warm_start && self.warm.is_some();
         let options = self.settings.ipopt.clone();
         let start = match (&self.warm, warm) {
-            (Some(w), true) if self.unshifted => StartPoint::Warm(w.clone()),
-            (Some(_), true) => StartPoint::Warm(self.next_warm_start().expect("warm is set")),
+            (Some(w), true) => {
+                let mut w = if self.unshifted {
+                    w.clone()
+                } else {
+                    self.next_warm_start().expect("warm is set")
+                };
+                if self.settings.warm_resimulate {
+                    self.repair_warm_start(input, &mut w);
+                }
+                StartPoint::Warm(w)
+            }
             _ => {
                 self.cold_guess(input);
                 StartPoint::Cold

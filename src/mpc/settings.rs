@@ -30,6 +30,12 @@ pub struct MpcSettings {
     /// Start each solve from the shifted previous solution (primal and multipliers), with
     /// the small pushes and `mu_init` of the Ipopt options' `WarmStartOptions`.
     pub warm_start: bool,
+    /// Repair a warm start's states before the solve: simulate the model from the new
+    /// initial state under the start's planned inputs and put the comfort slacks at the
+    /// resulting violations, so that the shifted plan starts dynamically feasible (a
+    /// shifted solution is not when the state estimate or the parameters moved).
+    #[serde(default = "yes")]
+    pub warm_resimulate: bool,
     /// Wall-clock limit of one solve; a solve past it counts as failed and the fallback
     /// applies. Default 60 s, a fifth of the 300 s sample (one EXMPC solve of the first
     /// week ran 500 iterations and 211 s without it).
@@ -52,6 +58,7 @@ impl Default for MpcSettings {
             t_sc_min_c: 10.0,
             t_sh_max_c: 45.0,
             warm_start: true,
+            warm_resimulate: true,
             deadline: Some(Duration::from_secs(60)),
             ipopt: IpoptOptions::new().tol(1e-6).max_iter(500),
         }
@@ -59,6 +66,15 @@ impl Default for MpcSettings {
 }
 
 impl MpcSettings {
+    /// The defaults with MUMPS's permuting scaling (MC64) off, for the learned model
+    /// (LBMPC): on the instances of a closed-loop run it leaves the iterations unchanged and
+    /// cuts Ipopt's time per solve (README, Benchmarks). Not for EXMPC, where it is slower.
+    pub fn learned() -> Self {
+        let mut s = Self::default();
+        s.ipopt = s.ipopt.with("mumps_permuting_scaling", 0);
+        s
+    }
+
     /// Starts from the defaults.
     pub fn builder() -> Self {
         Self::default()
@@ -103,6 +119,11 @@ impl MpcSettings {
         self.warm_start = on;
         self
     }
+    /// Turns the re-simulation of warm starts on or off.
+    pub fn warm_resimulate(mut self, on: bool) -> Self {
+        self.warm_resimulate = on;
+        self
+    }
     /// Sets a wall-clock deadline per solve.
     pub fn deadline(mut self, d: Option<Duration>) -> Self {
         self.deadline = d;
@@ -113,4 +134,8 @@ impl MpcSettings {
         self.ipopt = options;
         self
     }
+}
+
+fn yes() -> bool {
+    true
 }
