@@ -33,8 +33,11 @@ pub struct MpcSettings {
     /// Repair a warm start's states before the solve: simulate the model from the new
     /// initial state under the start's planned inputs and put the comfort slacks at the
     /// resulting violations, so that the shifted plan starts dynamically feasible (a
-    /// shifted solution is not when the state estimate or the parameters moved).
-    #[serde(default = "yes")]
+    /// shifted solution is not when the state estimate or the parameters moved). On for
+    /// the learned model (`learned()`: fewer iterations on LBMPC's closed-loop instances),
+    /// off by default (EXMPC's shifted solutions are already consistent; the repair there
+    /// costs iterations).
+    #[serde(default)]
     pub warm_resimulate: bool,
     /// Wall-clock limit of one solve; a solve past it counts as failed and the fallback
     /// applies. Default 60 s, a fifth of the 300 s sample (one EXMPC solve of the first
@@ -58,7 +61,7 @@ impl Default for MpcSettings {
             t_sc_min_c: 10.0,
             t_sh_max_c: 45.0,
             warm_start: true,
-            warm_resimulate: true,
+            warm_resimulate: false,
             deadline: Some(Duration::from_secs(60)),
             ipopt: IpoptOptions::new().tol(1e-6).max_iter(500),
         }
@@ -66,11 +69,15 @@ impl Default for MpcSettings {
 }
 
 impl MpcSettings {
-    /// The defaults with MUMPS's permuting scaling (MC64) off, for the learned model
-    /// (LBMPC): on the instances of a closed-loop run it leaves the iterations unchanged and
-    /// cuts Ipopt's time per solve (README, Benchmarks). Not for EXMPC, where it is slower.
+    /// The defaults for the learned model (LBMPC): warm starts repaired by re-simulation,
+    /// and MUMPS's permuting scaling (MC64) off, which on the instances of a closed-loop
+    /// run leaves the iterations unchanged and cuts Ipopt's time per solve (README,
+    /// Benchmarks). Neither helps EXMPC.
     pub fn learned() -> Self {
-        let mut s = Self::default();
+        let mut s = Self {
+            warm_resimulate: true,
+            ..Self::default()
+        };
         s.ipopt = s.ipopt.with("mumps_permuting_scaling", 0);
         s
     }
@@ -134,8 +141,4 @@ impl MpcSettings {
         self.ipopt = options;
         self
     }
-}
-
-fn yes() -> bool {
-    true
 }
