@@ -55,9 +55,13 @@ struct Args {
     /// `mumps_permuting_scaling=0`, what `MpcSettings::learned()` sets.
     #[arg(long = "lbmpc-ipopt", value_name = "NAME=VALUE")]
     lbmpc_ipopt: Vec<String>,
-    /// Start warm MPC solves from the shifted solution as it is (no re-simulation).
+    /// Start warm LBMPC solves from the shifted solution as it is (no re-simulation).
     #[arg(long)]
     no_warm_repair: bool,
+    /// Zone counts of the n-scaling (generated buildings); default 5,10,20,40 (5,10,20
+    /// with --quick).
+    #[arg(long, value_delimiter = ',')]
+    zones: Vec<usize>,
     /// Where to write the JSON report.
     #[arg(long, default_value = "results/bench.json")]
     out: PathBuf,
@@ -392,7 +396,8 @@ fn read_adjusted(
         if prefix == "lbmpc-" {
             i.settings.ipopt = with_extra(i.settings.ipopt.clone(), &args.lbmpc_ipopt);
         }
-        i.settings.warm_resimulate = !args.no_warm_repair;
+        // The learned model's settings repair warm starts (`MpcSettings::learned()`).
+        i.settings.warm_resimulate = prefix == "lbmpc-" && !args.no_warm_repair;
     }
     Ok(v)
 }
@@ -528,6 +533,7 @@ fn scaling(
     };
     let mut rows = Vec::new();
     let mut pts = Vec::new();
+    let mut pts_it = Vec::new();
     for &n_h in horizons {
         let (c, w) = run(inst.settings.clone().horizon(n_h))?;
         let (sc, sw) = (
@@ -594,16 +600,20 @@ fn scaling(
         print_row(&sc);
         print_row(&sw);
         pts.push((n as f64, sw.median_ms));
+        pts_it.push((n as f64, sw.per_iteration_ms));
         if n == 20 {
             n20 = Some(sw.clone());
         }
         rows.push(json!({"zones": n, "cold": sc, "warm": sw}));
     }
     let exp_mpc_n = growth_exponent(&pts);
-    println!("growth exponent of the warm MPC solve time in n: {exp_mpc_n:.2}");
+    let exp_mpc_n_it = growth_exponent(&pts_it);
+    println!(
+        "growth exponent in n of the warm MPC solve time: {exp_mpc_n:.2}, of the time per iteration: {exp_mpc_n_it:.2}"
+    );
     out.insert(
         "mpc_zones".into(),
-        json!({"rows": rows, "exponent": exp_mpc_n, "note": "generated buildings, reference parameters"}),
+        json!({"rows": rows, "exponent": exp_mpc_n, "exponent_per_iteration": exp_mpc_n_it, "note": "generated buildings, reference parameters"}),
     );
 
     println!("\n== scaling: MHE on an identification run from reference parameters ==");
