@@ -23,7 +23,7 @@ pub use settings::{GroupValues, MheSettings, SettingsError, StateWeights};
 pub use window::{Window, WindowNode};
 
 use crate::model::LearnedModel;
-use crate::nlp::{self, SolveControl, SolveError, SolveStatus, StartPoint, WarmStart};
+use crate::nlp::{self, SolveControl, SolveError, SolveStats, SolveStatus, StartPoint, WarmStart};
 use crate::transcription::{Src, TranscriptionError};
 
 /// RK4 steps per sample of the one-step predictions that seed new nodes.
@@ -54,6 +54,8 @@ pub struct MheEstimate {
     pub window: usize,
     /// Whether the solve was warm-started from the shifted previous solution.
     pub warm: bool,
+    /// Where the solve's time went (callbacks versus Ipopt), `None` without a solve.
+    pub stats: Option<SolveStats>,
 }
 
 impl MheEstimate {
@@ -209,6 +211,12 @@ impl MovingHorizonEstimator {
         &self.p_hat
     }
 
+    /// Drops the stored solution, so that the next full-window step starts cold (from the
+    /// previous estimates, without multipliers), as after a failed solve.
+    pub fn forget_warm_start(&mut self) {
+        self.warm = None;
+    }
+
     /// The measurement window.
     pub fn window(&self) -> &Window {
         &self.window
@@ -314,6 +322,7 @@ impl MovingHorizonEstimator {
                 objective: f64::NAN,
                 window: 0,
                 warm: false,
+                stats: None,
             });
         }
         if !self.problems.contains_key(&intervals) {
@@ -468,6 +477,7 @@ impl MovingHorizonEstimator {
             objective: sol.objective,
             window: intervals,
             warm,
+            stats: Some(sol.stats),
         })
     }
 

@@ -17,7 +17,7 @@ pub use problem::{MpcProblem, J_PER_KWH};
 pub use settings::MpcSettings;
 
 use crate::model::HvacModel;
-use crate::nlp::{self, SolveControl, SolveStatus, StartPoint, WarmStart};
+use crate::nlp::{self, SolveControl, SolveStats, SolveStatus, StartPoint, WarmStart};
 use crate::transcription::{simulate, TranscriptionError};
 
 /// What the MPC knows about the next N samples.
@@ -83,6 +83,8 @@ pub struct MpcStep {
     pub predicted_zones_c: Vec<Vec<f64>>,
     /// The solver's error when it could not run at all (a bad problem, a panic).
     pub error: Option<String>,
+    /// Where the solve's time went (callbacks versus Ipopt), when it ran.
+    pub stats: Option<SolveStats>,
 }
 
 /// Errors that stop an MPC from being built or stepped (not solver failures: those are
@@ -311,12 +313,36 @@ impl EconomicMpc {
     fn cold_guess(&mut self, input: &MpcInput<'_>) {
         let n_h = self.settings.horizon;
         let inputs = vec![input.u_prev.to_vec(); n_h];
+        self.guess_from_inputs(input, &inputs);
+        let p = &mut self.problem;
+        for k in 0..n_h {
+            for (s, &v) in p.nlp.input(k).to_vec().iter().zip(input.u_prev) {
+                p.nlp.set_value(*s, v);
+            }
+        }
+    }
+
+    /// Repairs the primal part of a warm start: states simulated under its planned
+    /// inputs from the loaded initial state, slacks at the violations (inputs kept).
+    fn repair_warm_start(&mut self, input: &MpcInput<'_>, w: &mut WarmStart) {
+        let n_h = self.settings.horizon;
+        let nlp = &self.problem.nlp;
+        let inputs: Vec<Vec<f64>> = (0..n_h).map(|k| nlp.values(nlp.input(k), &w.x)).collect();
+        self.problem.nlp.set_initial_point(&w.x);
+        self.guess_from_inputs(input, &inputs);
+        w.x = crate::nlp::Nlp::initial_point(&self.problem.nlp);
+    }
+
+    /// Sets the starting point's states from a simulation under `inputs` and the slacks
+    /// at the resulting comfort violations.
+    fn guess_from_inputs(&mut self, input: &MpcInput<'_>, inputs: &[Vec<f64>]) {
+        let n_h = self.settings.horizon;
         let taus = self.problem.nlp.point_taus();
         let traj = simulate(
             self.model.as_ref(),
             input.xc,
             input.xd,
-            &inputs,
+            inputs,
             input.params,
             &input.forecast.disturbances,
             self.settings.dt_s,
@@ -325,11 +351,6 @@ impl EconomicMpc {
         );
         let p = &mut self.problem;
         p.nlp.set_guess_from_trajectory(&traj);
-        for k in 0..n_h {
-            for (s, &v) in p.nlp.input(k).to_vec().iter().zip(input.u_prev) {
-                p.nlp.set_value(*s, v);
-            }
-        }
         for l in 1..=n_h {
             let (lo, hi) = self.settings.planned_band(input.forecast.comfort_c[l]);
             for (i, &(s_lo, s_hi)) in p.slacks[l - 1].clone().iter().enumerate() {
@@ -353,8 +374,17 @@ impl EconomicMpc {
         let warm = self.settings.warm_start && self.warm.is_some();
         let options = self.settings.ipopt.clone();
         let start = match (&self.warm, warm) {
-            (Some(w), true) if self.unshifted => StartPoint::Warm(w.clone()),
-            (Some(_), true) => StartPoint::Warm(self.next_warm_start().expect("warm is set")),
+            (Some(w), true) => {
+                let mut w = if self.unshifted {
+                    w.clone()
+                } else {
+                    self.next_warm_start().expect("warm is set")
+                };
+                if self.settings.warm_resimulate {
+                    self.repair_warm_start(input, &mut w);
+                }
+                StartPoint::Warm(w)
+            }
             _ => {
                 self.cold_guess(input);
                 StartPoint::Cold
@@ -368,6 +398,7 @@ impl EconomicMpc {
         let n_h = self.settings.horizon;
         let n = self.problem.n_zones;
         let error = result.as_ref().err().map(|e| e.to_string());
+        let stats = result.as_ref().ok().map(|s| s.stats);
         let (status, code, iterations, objective, x) = match result {
             Ok(sol) => {
                 let ok = sol.status.is_success();
@@ -428,6 +459,7 @@ impl EconomicMpc {
             plan,
             predicted_zones_c: predicted,
             error,
+            stats,
         })
     }
 }

@@ -36,6 +36,15 @@ pub struct MpcSettings {
     /// Start each solve from the shifted previous solution (primal and multipliers), with
     /// the small pushes and `mu_init` of the Ipopt options' `WarmStartOptions`.
     pub warm_start: bool,
+    /// Repair a warm start's states before the solve: simulate the model from the new
+    /// initial state under the start's planned inputs and put the comfort slacks at the
+    /// resulting violations, so that the shifted plan starts dynamically feasible (a
+    /// shifted solution is not when the state estimate or the parameters moved). On for
+    /// the learned model (`learned()`: fewer iterations on LBMPC's closed-loop instances),
+    /// off by default (EXMPC's shifted solutions are already consistent; the repair there
+    /// costs iterations).
+    #[serde(default)]
+    pub warm_resimulate: bool,
     /// Wall-clock limit of one solve; a solve past it counts as failed and the fallback
     /// applies. Default 60 s, a fifth of the 300 s sample (one EXMPC solve of the first
     /// week ran 500 iterations and 211 s without it).
@@ -59,6 +68,7 @@ impl Default for MpcSettings {
             t_sc_min_c: 10.0,
             t_sh_max_c: 45.0,
             warm_start: true,
+            warm_resimulate: false,
             deadline: Some(Duration::from_secs(60)),
             ipopt: IpoptOptions::new().tol(1e-6).max_iter(500),
         }
@@ -71,6 +81,20 @@ impl MpcSettings {
     /// 0.233 to 0.000 K·h/zone (max violation 0.421 → 0.007 K) for 3.3 % more energy
     /// (1590.2 → 1642.9 kWh); see the README.
     pub const LEARNED_COMFORT_BACKOFF_K: f64 = 0.4;
+
+    /// The defaults for the learned model (LBMPC): warm starts repaired by re-simulation,
+    /// and MUMPS's permuting scaling (MC64) off, which on the instances of a closed-loop
+    /// run leaves the iterations unchanged and cuts Ipopt's time per solve (README,
+    /// Benchmarks). Neither helps EXMPC. Not yet the experiment's LBMPC settings
+    /// (`LbmpcController::default_settings`): its closed-loop effect is unmeasured.
+    pub fn learned() -> Self {
+        let mut s = Self {
+            warm_resimulate: true,
+            ..Self::default()
+        };
+        s.ipopt = s.ipopt.with("mumps_permuting_scaling", 0);
+        s
+    }
 
     /// Starts from the defaults.
     pub fn builder() -> Self {
@@ -114,6 +138,11 @@ impl MpcSettings {
     /// Turns warm starts on or off.
     pub fn warm_start(mut self, on: bool) -> Self {
         self.warm_start = on;
+        self
+    }
+    /// Turns the re-simulation of warm starts on or off.
+    pub fn warm_resimulate(mut self, on: bool) -> Self {
+        self.warm_resimulate = on;
         self
     }
     /// Sets a wall-clock deadline per solve.
