@@ -105,10 +105,7 @@ fn one_day_of_rbc_exmpc_and_lbmpc_after_one_identification_day() {
     assert!(lb.max_violation_k < 1.5, "LBMPC max violation");
     let (mpc_ms, mhe_ms) = {
         let t = lb.solve_ms.as_ref().expect("LBMPC reports solve times");
-        (
-            t.mpc.clone().expect("MPC times"),
-            t.mhe.clone().expect("MHE times"),
-        )
+        (t.mpc.expect("MPC times"), t.mhe.expect("MHE times"))
     };
     assert!(mpc_ms.median > 0.0 && mhe_ms.median > 0.0);
     assert!(ex.solve_ms.as_ref().unwrap().mhe.is_none());
