@@ -314,8 +314,15 @@ fn parse_month_day(s: &str) -> Result<MonthDay, String> {
     s.parse::<MonthDay>().map_err(|e| e.to_string())
 }
 
-/// Draws the figures of `summary` into `out`; a failure is reported, the results stay.
+/// Writes `table.md` and draws the figures of `summary` into `out`; a failure is
+/// reported, the results stay.
 fn figures(out: &std::path::Path, summary: &lbmpc::experiment::Summary) -> bool {
+    let table = out.join("table.md");
+    if let Err(e) = std::fs::write(&table, summary.markdown()) {
+        eprintln!("error: {}: {e}", table.display());
+        return false;
+    }
+    println!("wrote {}", table.display());
     match lbmpc::graphics::write_figures(out, summary) {
         Ok(paths) => {
             for p in paths {

@@ -261,4 +261,74 @@ impl Summary {
         }
         s
     }
+
+    /// The KPI table in Markdown, the columns of the paper's comparison (issue 7):
+    /// energies, savings against the RBC, discomfort, solve times and fallbacks; the
+    /// identification figures follow when there was an identification phase.
+    pub fn markdown(&self) -> String {
+        let pct = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.1}"));
+        let ms = |v: Option<Spread>| v.map_or("—".to_string(), |v| format!("{:.0}", v.median));
+        let mut s = String::from(
+            "| controller | cooling kWh | heating kWh | total kWh | savings vs RBC % (cool / heat / total) \
+             | tdis K·h/zone | max violation K | MPC ms (median / p95) | MHE ms (median) | fallbacks |\n\
+             |---|---|---|---|---|---|---|---|---|---|\n",
+        );
+        for name in &self.run_order {
+            let Some(c) = self.controllers.get(name) else {
+                if let Some(f) = self.errors.get(name) {
+                    let _ = writeln!(
+                        s,
+                        "| {name} | failed after {} samples: {} |",
+                        f.samples_done, f.error
+                    );
+                }
+                continue;
+            };
+            let sv = self.savings_vs_rbc_pct.get(name);
+            let savings = if name == BASELINE {
+                "—".to_string()
+            } else {
+                format!(
+                    "{} / {} / {}",
+                    pct(sv.and_then(|s| s.cooling)),
+                    pct(sv.and_then(|s| s.heating)),
+                    pct(sv.and_then(|s| s.total))
+                )
+            };
+            let t = c.solve_ms.as_ref();
+            let mpc = t.and_then(|t| t.mpc).map_or("—".to_string(), |m| {
+                format!("{:.0} / {:.0}", m.median, m.p95)
+            });
+            let mhe = ms(t.and_then(|t| t.mhe));
+            let _ = writeln!(
+                s,
+                "| {name} | {:.1} | {:.1} | {:.1} | {savings} | {:.3} | {:.3} | {mpc} | {mhe} | {} |",
+                c.cooling_kwh,
+                c.heating_kwh,
+                c.total_kwh,
+                c.tdis_kh_per_zone,
+                c.max_violation_k,
+                c.fallbacks,
+            );
+        }
+        if let Some(id) = &self.identification {
+            let conv = id
+                .get("convergence_step")
+                .and_then(|v| v.as_u64())
+                .map_or("not reached".to_string(), |v| format!("sample {v}"));
+            let rmse = id
+                .pointer("/prediction_rmse_k/mean")
+                .and_then(|v| v.as_f64())
+                .map_or("—".to_string(), |v| format!("{v:.3} K"));
+            let mhe = id
+                .pointer("/mhe/median_ms")
+                .and_then(|v| v.as_f64())
+                .map_or("—".to_string(), |v| format!("{v:.0} ms"));
+            let _ = writeln!(
+                s,
+                "\nIdentification: convergence {conv}; 4-hour prediction RMSE (zones and T_sc) {rmse}; MHE median {mhe}."
+            );
+        }
+        s
+    }
 }
