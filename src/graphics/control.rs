@@ -117,17 +117,7 @@ pub fn control_svg(runs: &[(String, CsvTable)], t0_s: f64) -> Result<String, Fig
                 Some("comfort band"),
             )
             .map_err(draw)?;
-            for (i, (zone, v)) in r.zones.iter().enumerate() {
-                plot::line(
-                    &mut chart,
-                    &r.x,
-                    v,
-                    plot::series_colour(i).stroke_width(2),
-                    Some(zone),
-                )
-                .map_err(draw)?;
-            }
-            plot::legend(&mut chart, SeriesLabelPosition::UpperRight).map_err(draw)?;
+            plot::named_lines(&mut chart, &r.x, &r.zones).map_err(draw)?;
 
             let mut chart = chart_on(
                 &right,
@@ -136,17 +126,7 @@ pub fn control_svg(runs: &[(String, CsvTable)], t0_s: f64) -> Result<String, Fig
                 (-0.03, 1.03),
             )?;
             plot::mesh(&mut chart, &x_desc, "valve fraction v_h").map_err(draw)?;
-            for (i, (zone, v)) in r.valves.iter().enumerate() {
-                plot::line(
-                    &mut chart,
-                    &r.x,
-                    v,
-                    plot::series_colour(i).stroke_width(2),
-                    Some(zone),
-                )
-                .map_err(draw)?;
-            }
-            plot::legend(&mut chart, SeriesLabelPosition::UpperRight).map_err(draw)?;
+            plot::named_lines(&mut chart, &r.x, &r.valves).map_err(draw)?;
         }
 
         let (left, right) = areas[runs.len()].split_horizontally(1080);

@@ -112,6 +112,18 @@ pub fn line<'a, DB: DrawingBackend + 'a>(
     Ok(())
 }
 
+/// One line per named series in palette order, with the legend at the upper right.
+pub fn named_lines<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    x: &[f64],
+    series: &[(String, Vec<f64>)],
+) -> Result<(), String> {
+    for (i, (name, y)) in series.iter().enumerate() {
+        line(chart, x, y, series_colour(i).stroke_width(2), Some(name))?;
+    }
+    legend(chart, SeriesLabelPosition::UpperRight)
+}
+
 /// Fills the region between `lo(x)` and `hi(x)` (a band that may change over time).
 pub fn band<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
