@@ -154,6 +154,27 @@ pub struct Building {
     pub construction: Construction,
 }
 
+/// Deserialises `json`, or (line, column, message) where the message starts with the path
+/// of the offending field when there is one (`zones[0].floor_area_m2: invalid type: …`).
+pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(
+    json: &str,
+) -> Result<T, (usize, usize, String)> {
+    let plain = |e: serde_json::Error| (e.line(), e.column(), e.to_string());
+    let mut de = serde_json::Deserializer::from_str(json);
+    let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        if path.is_empty() || path == "." {
+            plain(inner)
+        } else {
+            (inner.line(), inner.column(), format!("`{path}`: {inner}"))
+        }
+    })?;
+    // Characters after the value are an error too, as in `serde_json::from_str`.
+    de.end().map_err(plain)?;
+    Ok(value)
+}
+
 impl Building {
     /// Number of zones n.
     pub fn n_zones(&self) -> usize {
@@ -178,14 +199,16 @@ impl Building {
         validate(self)
     }
 
-    /// Parses and validates a JSON description.
+    /// Parses and validates a JSON description. A JSON error names the line and column
+    /// and, where serde can tell, the field's path (e.g. `zones[2].volume_m3`).
     pub fn from_json_str(json: &str) -> Result<Self, BuildingError> {
-        let b: Building = serde_json::from_str(json).map_err(|e| BuildingError::Json {
-            source_name: "<string>".into(),
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
-        })?;
+        let b: Building =
+            parse_json(json).map_err(|(line, column, message)| BuildingError::Json {
+                source_name: "<string>".into(),
+                line,
+                column,
+                message,
+            })?;
         b.validate()?;
         Ok(b)
     }
@@ -209,7 +232,10 @@ impl Building {
                 column,
                 message,
             },
-            other => other,
+            other => BuildingError::InFile {
+                path: path.display().to_string(),
+                source: Box::new(other),
+            },
         })
     }
 

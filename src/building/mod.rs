@@ -2,6 +2,7 @@
 //! construction constants, so that any n-zone building runs through the same plant code.
 
 mod description;
+pub(crate) use description::parse_json;
 mod office5;
 mod validation;
 

@@ -124,6 +124,24 @@ pub enum BuildingError {
         /// Zone name.
         zone: String,
     },
+    /// A validation error of the description read from `path` (the file named in front).
+    #[error("{path}: {source}")]
+    InFile {
+        /// File path.
+        path: String,
+        /// What is wrong in it (never itself `InFile`, `Io` or `Json`).
+        source: Box<BuildingError>,
+    },
+}
+
+impl BuildingError {
+    /// The error without the file it came from (`InFile`'s inner error, else itself).
+    pub fn without_file(&self) -> &BuildingError {
+        match self {
+            BuildingError::InFile { source, .. } => source,
+            other => other,
+        }
+    }
 }
 
 fn finite(location: &str, field: &'static str, value: f64) -> Result<(), BuildingError> {
