@@ -93,6 +93,16 @@ pub enum EpwError {
         /// Underlying error.
         source: std::io::Error,
     },
+    /// The file is not text (EPW files are ASCII; UTF-8 is accepted).
+    #[error("{path}:{line}: not valid UTF-8 text (byte {byte} of the file)")]
+    NotText {
+        /// File.
+        path: PathBuf,
+        /// 1-based line of the first invalid byte.
+        line: usize,
+        /// 0-based offset of the first invalid byte.
+        byte: usize,
+    },
     /// A required header line is absent.
     #[error("{path}: missing `{header}` header line before the data rows")]
     MissingHeader {
@@ -216,11 +226,19 @@ pub struct EpwData {
 
 /// Reads and validates an EPW file.
 pub fn read_epw(path: &Path) -> Result<EpwData, EpwError> {
-    let text = std::fs::read_to_string(path).map_err(|source| EpwError::Io {
+    let bytes = std::fs::read(path).map_err(|source| EpwError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    parse_epw(&text, path)
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        let byte = e.valid_up_to();
+        EpwError::NotText {
+            path: path.to_path_buf(),
+            line: bytes[..byte].iter().filter(|&&b| b == b'\n').count() + 1,
+            byte,
+        }
+    })?;
+    parse_epw(text, path)
 }
 
 /// Parses EPW text; `path` is only used to name the file in errors.
