@@ -54,7 +54,8 @@ pub struct InstanceInput {
 /// What a solve of the instance gave.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InstanceSolution {
-    /// Objective (kWh-equivalent).
+    /// Objective (kWh-equivalent); NaN after a failed solve, written as `null`.
+    #[serde(deserialize_with = "nan_if_null")]
     pub objective: f64,
     /// The first input u_k.
     pub u: Option<Vec<f64>>,
@@ -67,10 +68,21 @@ pub struct InstanceSolution {
     /// Ipopt iterations.
     pub iterations: usize,
     /// Wall time of the step, ms.
+    #[serde(deserialize_with = "nan_if_null")]
     pub wall_time_ms: f64,
     /// Whether it was warm-started.
     pub warm: bool,
 }
+
+/// serde_json writes NaN as `null`; read it back as NaN (for recorded results only: inputs
+/// must be numbers).
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// Largest `settings.elements_per_sample` an instance may ask for (the runs use 1-2; more
+/// only makes an NLP too large to build).
+pub const MAX_ELEMENTS_PER_SAMPLE: usize = 64;
 
 impl From<&MpcStep> for InstanceSolution {
     fn from(s: &MpcStep) -> Self {
@@ -176,6 +188,44 @@ pub enum InstanceError {
         /// The schema found.
         found: String,
     },
+    /// A value of the instance is unusable or inconsistent with the rest.
+    #[error("instance {path}: `{field}` = {value}: {reason}")]
+    Invalid {
+        /// The file.
+        path: String,
+        /// The field, as a JSON path (e.g. `input.xc`, `settings.horizon`).
+        field: String,
+        /// The offending value (or its length).
+        value: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The recorded warm start does not fit the NLP of the instance's settings.
+    #[error("`{field}` has {got} entries, the NLP of the instance's settings needs {want}")]
+    WarmStartShape {
+        /// Which vector.
+        field: &'static str,
+        /// Its length.
+        got: usize,
+        /// The NLP's.
+        want: usize,
+    },
+    /// The instance's building is invalid.
+    #[error("instance {path}: `building`: {source}")]
+    InvalidBuilding {
+        /// The file.
+        path: String,
+        /// What is wrong with the building.
+        source: BuildingError,
+    },
+    /// The instance's learned-model spec is invalid.
+    #[error("instance {path}: `model.spec`: {source}")]
+    InvalidModel {
+        /// The file.
+        path: String,
+        /// What is wrong with the spec.
+        source: LearnedModelError,
+    },
     /// The building is invalid.
     #[error(transparent)]
     Building(#[from] BuildingError),
@@ -232,22 +282,192 @@ impl MpcInstance {
         Self::from_json(&text, &p)
     }
 
-    /// Parses an instance; `origin` names it in errors.
+    /// Parses an instance and checks it ([`MpcInstance::validate`]); `origin` names it in
+    /// errors. JSON errors name the line, the column and the field's path.
     pub fn from_json(text: &str, origin: &str) -> Result<Self, InstanceError> {
-        let inst: MpcInstance = serde_json::from_str(text).map_err(|e| InstanceError::Json {
-            path: origin.to_string(),
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
-        })?;
+        let inst: MpcInstance =
+            crate::building::parse_json(text).map_err(|(line, column, message)| {
+                InstanceError::Json {
+                    path: origin.to_string(),
+                    line,
+                    column,
+                    message,
+                }
+            })?;
         if inst.schema != MPC_INSTANCE_SCHEMA {
             return Err(InstanceError::Schema {
                 path: origin.to_string(),
                 found: inst.schema,
             });
         }
-        inst.building.validate()?;
+        inst.validate(origin)?;
         Ok(inst)
+    }
+
+    /// Checks everything that can be checked without Ipopt: the building, the model spec,
+    /// the settings (sizes, finite weights and bounds), and every input's shape against the
+    /// model and the horizon, with finite values; the warm start's lengths are checked
+    /// against the NLP by [`MpcInstance::solve`]. `origin` names the instance in errors.
+    pub fn validate(&self, origin: &str) -> Result<(), InstanceError> {
+        let bad = |field: &str, value: String, reason: &str| InstanceError::Invalid {
+            path: origin.to_string(),
+            field: field.to_string(),
+            value,
+            reason: reason.to_string(),
+        };
+        self.building
+            .validate()
+            .map_err(|source| InstanceError::InvalidBuilding {
+                path: origin.to_string(),
+                source,
+            })?;
+        let model: Arc<dyn HvacModel> = match &self.model {
+            ModelKind::Plant => Arc::new(PlantModel::new(
+                PlantParams::from_building(&self.building).map_err(|source| {
+                    InstanceError::InvalidBuilding {
+                        path: origin.to_string(),
+                        source,
+                    }
+                })?,
+            )),
+            ModelKind::Learned { spec } => {
+                if spec.n_zones != self.building.n_zones() {
+                    return Err(bad(
+                        "model.spec.n_zones",
+                        spec.n_zones.to_string(),
+                        &format!("the building has {} zones", self.building.n_zones()),
+                    ));
+                }
+                Arc::new(LearnedModel::new(spec.clone()).map_err(|source| {
+                    InstanceError::InvalidModel {
+                        path: origin.to_string(),
+                        source,
+                    }
+                })?)
+            }
+        };
+
+        let st = &self.settings;
+        if st.horizon == 0 {
+            return Err(bad("settings.horizon", "0".into(), "must be at least 1"));
+        }
+        if !(crate::collocation::radau::MIN_DEGREE..=crate::collocation::radau::MAX_DEGREE)
+            .contains(&st.degree)
+        {
+            return Err(bad(
+                "settings.degree",
+                st.degree.to_string(),
+                &format!(
+                    "must lie in {}..={}",
+                    crate::collocation::radau::MIN_DEGREE,
+                    crate::collocation::radau::MAX_DEGREE
+                ),
+            ));
+        }
+        if !(1..=MAX_ELEMENTS_PER_SAMPLE).contains(&st.elements_per_sample) {
+            return Err(bad(
+                "settings.elements_per_sample",
+                st.elements_per_sample.to_string(),
+                &format!("must lie in 1..={MAX_ELEMENTS_PER_SAMPLE}"),
+            ));
+        }
+        let positive = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(field, v.to_string(), "must be finite and > 0"))
+            }
+        };
+        let non_negative = |field: &str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(bad(field, v.to_string(), "must be finite and >= 0"))
+            }
+        };
+        let finite = |field: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(bad(field, v.to_string(), "must be finite"))
+            }
+        };
+        let interval = |field: &str, (lo, hi): (f64, f64)| {
+            if lo.is_finite() && hi.is_finite() && lo <= hi {
+                Ok(())
+            } else {
+                Err(bad(
+                    field,
+                    format!("[{lo}, {hi}]"),
+                    "must be finite with lo <= hi",
+                ))
+            }
+        };
+        positive("settings.dt_s", st.dt_s)?;
+        non_negative("settings.r_kwh_per_k2", st.r_kwh_per_k2)?;
+        non_negative("settings.rho_kwh_per_k", st.rho_kwh_per_k)?;
+        interval("settings.t_cs_bounds_c", st.t_cs_bounds_c)?;
+        interval("settings.t_zs_bounds_c", st.t_zs_bounds_c)?;
+        finite("settings.t_sc_min_c", st.t_sc_min_c)?;
+        finite("settings.t_sh_max_c", st.t_sh_max_c)?;
+
+        let inp = &self.input;
+        finite("input.t_s", inp.t_s)?;
+        let dims = model.dims();
+        let vector = |field: &str, v: &[f64], want: usize| {
+            if v.len() != want {
+                return Err(bad(
+                    field,
+                    format!("{} entries", v.len()),
+                    &format!("the {} model needs {want}", self.model_name()),
+                ));
+            }
+            match v.iter().position(|x| !x.is_finite()) {
+                Some(i) => Err(bad(
+                    &format!("{field}[{i}]"),
+                    v[i].to_string(),
+                    "must be finite",
+                )),
+                None => Ok(()),
+            }
+        };
+        vector("input.xc", &inp.xc, dims.n_xc)?;
+        vector("input.xd", &inp.xd, dims.n_xd)?;
+        vector("input.params", &inp.params, dims.n_p)?;
+        vector("input.u_prev", &inp.u_prev, dims.n_u)?;
+        let f = &inp.forecast;
+        let nodes = st.horizon + 1;
+        for (field, len) in [
+            ("input.forecast.disturbances", f.disturbances.len()),
+            ("input.forecast.comfort_c", f.comfort_c.len()),
+            ("input.forecast.t_sc_upper_c", f.t_sc_upper_c.len()),
+        ] {
+            if len != nodes {
+                return Err(bad(
+                    field,
+                    format!("{len} nodes"),
+                    &format!("settings.horizon = {} needs {nodes} (N + 1)", st.horizon),
+                ));
+            }
+        }
+        for (k, d) in f.disturbances.iter().enumerate() {
+            vector(&format!("input.forecast.disturbances[{k}]"), d, dims.n_d)?;
+        }
+        for (k, &band) in f.comfort_c.iter().enumerate() {
+            interval(&format!("input.forecast.comfort_c[{k}]"), band)?;
+        }
+        for (k, &t) in f.t_sc_upper_c.iter().enumerate() {
+            let field = format!("input.forecast.t_sc_upper_c[{k}]");
+            finite(&field, t)?;
+            if k > 0 && t < st.t_sc_min_c {
+                return Err(bad(
+                    &field,
+                    t.to_string(),
+                    &format!("below settings.t_sc_min_c = {}", st.t_sc_min_c),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Writes the instance as pretty JSON.
@@ -337,6 +557,21 @@ impl MpcInstance {
         let mut mpc = self.build_mpc()?;
         if warm {
             if let Some(w) = &self.warm_start {
+                let dims = mpc.problem().nlp.dims();
+                for (field, v, want) in [
+                    ("warm_start.x", &w.x, dims.n_vars),
+                    ("warm_start.lambda", &w.lambda, dims.n_cons),
+                    ("warm_start.z_lower", &w.z_lower, dims.n_vars),
+                    ("warm_start.z_upper", &w.z_upper, dims.n_vars),
+                ] {
+                    if v.len() != want {
+                        return Err(InstanceError::WarmStartShape {
+                            field,
+                            got: v.len(),
+                            want,
+                        });
+                    }
+                }
                 mpc.set_warm_start(Some(w.into()));
             }
         }

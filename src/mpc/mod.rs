@@ -343,8 +343,9 @@ impl EconomicMpc {
             }
         };
         let mut control = SolveControl::new();
-        if let Some(d) = self.settings.deadline {
-            control = control.deadline(started + d);
+        // A deadline too far to represent (e.g. from an instance file) is no deadline.
+        if let Some(at) = self.settings.deadline.and_then(|d| started.checked_add(d)) {
+            control = control.deadline(at);
         }
         let result = nlp::solve(&mut self.problem.nlp, &options, &start, control);
         let n_h = self.settings.horizon;

@@ -59,9 +59,11 @@ impl<'a> SolveControl<'a> {
         self
     }
 
-    /// Stop at the first iteration `limit` or more after now.
-    pub fn time_limit(self, limit: Duration) -> Self {
-        self.deadline(Instant::now() + limit)
+    /// Stop at the first iteration `limit` or more after now (no limit when `limit` is too
+    /// far ahead for an `Instant`).
+    pub fn time_limit(mut self, limit: Duration) -> Self {
+        self.deadline = Instant::now().checked_add(limit);
+        self
     }
 
     /// Called at every iteration; returning false stops the solve (status `UserStop`).
