@@ -1,13 +1,30 @@
 //! Solves Hock-Schittkowski problem 71 with the safe Ipopt layer and prints the result.
 //!
-//! Run with `cargo run --release --example hs071`.
+//! Run with `cargo run --release --example hs071` (no arguments; any argument is an error,
+//! exit code 2).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
 
+use std::process::ExitCode;
+
 use lbmpc::nlp::{IpoptOptions, IpoptSolver, SolveError};
 
-fn main() -> Result<(), SolveError> {
+fn main() -> ExitCode {
+    if let Some(arg) = std::env::args().nth(1) {
+        eprintln!("error: unexpected argument `{arg}`\nusage: hs071 (takes no arguments)");
+        return ExitCode::from(2);
+    }
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<(), SolveError> {
     let mut solver = IpoptSolver::new(common::Hs071::default(), IpoptOptions::new());
     let sol = solver.solve()?;
     let prov = lbmpc::Provenance::current();

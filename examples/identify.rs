@@ -11,6 +11,8 @@
 //! convergence (or over the last 12 h), and the MHE solve statistics; `--out` writes the
 //! report as JSON. `--learned-plant` replaces the plant by the learned model with the
 //! reference parameters (an identifiability check).
+//!
+//! Exit codes: 0 success, 1 the run failed, 2 bad input (flags, values, the weather file).
 
 use std::process::ExitCode;
 
@@ -65,8 +67,19 @@ fn parse() -> Result<Args, String> {
             a.learned_plant = true;
             continue;
         }
+        if flag == "-h" || flag == "--help" {
+            return Err(HELP.into());
+        }
+        if !flag.starts_with("--") {
+            return Err(format!("unexpected argument `{flag}`"));
+        }
         let value = it.next().ok_or(format!("{flag} needs a value"))?;
-        let num = |v: &str| v.parse::<f64>().map_err(|e| format!("{flag} {v}: {e}"));
+        // Every number must be finite (NaN and inf parse as f64 but are never meant).
+        let num = |v: &str| match v.parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            Ok(_) => Err(format!("{flag} {v}: must be a finite number")),
+            Err(e) => Err(format!("{flag} {v}: {e}")),
+        };
         let int = |v: &str| v.parse::<u64>().map_err(|e| format!("{flag} {v}: {e}"));
         let s = &mut a.settings;
         match flag.as_str() {
@@ -84,13 +97,10 @@ fn parse() -> Result<Args, String> {
             "--excitation-seed" => a.excitation_seed = int(&value)?,
             "--weather" => a.weather = Some(value),
             "--start" => {
-                let (m, d) = value
-                    .split_once('-')
-                    .ok_or(format!("--start {value}: expected MM-DD"))?;
-                a.start = (
-                    m.parse().map_err(|e| format!("--start {value}: {e}"))?,
-                    d.parse().map_err(|e| format!("--start {value}: {e}"))?,
-                );
+                let d: lbmpc::experiment::MonthDay = value.parse().map_err(|_| {
+                    format!("--start {value}: expected MM-DD, a date of a non-leap year")
+                })?;
+                a.start = (d.month, d.day);
             }
             "--warmup-hours" => a.warmup_hours = num(&value)?,
             "--missing" => a.missing = num(&value)?,
@@ -109,15 +119,49 @@ fn parse() -> Result<Args, String> {
             other => return Err(format!("unknown flag {other}")),
         }
     }
+    let range = |flag: &str, v: f64, lo: f64, hi: f64, hi_open: bool| {
+        let ok = v >= lo && if hi_open { v < hi } else { v <= hi };
+        let close = if hi_open { ")" } else { "]" };
+        if ok {
+            Ok(())
+        } else {
+            Err(format!("{flag} {v}: must lie in [{lo}, {hi}{close}"))
+        }
+    };
+    range("--days", a.days, 1.0 / 288.0, MAX_DAYS, false)?;
+    range(
+        "--warmup-hours",
+        a.warmup_hours,
+        0.0,
+        24.0 * MAX_DAYS,
+        false,
+    )?;
+    range("--missing", a.missing, 0.0, 1.0, true)?;
+    range(
+        "--threshold",
+        a.threshold,
+        f64::MIN_POSITIVE,
+        f64::MAX,
+        false,
+    )?;
+    range("--horizon", a.settings.horizon as f64, 1.0, 10_000.0, false)?;
+    a.settings
+        .validate()
+        .map_err(|e| format!("MHE settings: {e}"))?;
     Ok(a)
 }
 
-fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
+/// Longest identification (and warm-up) accepted, days.
+const MAX_DAYS: f64 = 3650.0;
+
+const HELP: &str = "usage: identify [--form bounded|zone-aware|paper] [--days D] [--seed S] \
+[--plant-seed S] [--excitation-seed S] [--weather FILE.epw] [--start MM-DD] [--warmup-hours H] \
+[--missing F] [--learned-plant] [--out FILE] [--records FILE] [--px W] [--pw-zone W] \
+[--pw-sc W] [--pw-sh W] [--pp-c W] [--pp-u W] [--pp-a W] [--pp-nn W] [--horizon N] \
+[--threshold K]";
+
+fn run(a: Args, weather: Weather) -> Result<(), Box<dyn std::error::Error>> {
     let building = Building::office5();
-    let weather = match &a.weather {
-        Some(path) => Weather::from_epw(path)?,
-        None => Weather::embedded_june_miami(),
-    };
     let model = LearnedModel::new(LearnedModelSpec::from_building(&building, a.form))?;
     let dt_s = a.settings.dt_s;
     let t_start = Calendar::t_s_of_date(a.start.0, a.start.1).ok_or("bad --start date")?;
@@ -222,12 +266,27 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
 fn main() -> ExitCode {
     let args = match parse() {
         Ok(a) => a,
+        Err(e) if e == HELP => {
+            println!("{HELP}");
+            return ExitCode::SUCCESS;
+        }
         Err(e) => {
             eprintln!("identify: {e}");
             return ExitCode::from(2);
         }
     };
-    match run(args) {
+    // The weather file is input: a bad one exits with 2, like a bad flag.
+    let weather = match &args.weather {
+        Some(path) => match Weather::from_epw(path) {
+            Ok(w) => w,
+            Err(e) => {
+                eprintln!("identify: {e}");
+                return ExitCode::from(2);
+            }
+        },
+        None => Weather::embedded_june_miami(),
+    };
+    match run(args, weather) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("identify: {e}");

@@ -38,11 +38,12 @@ struct Args {
     /// Controllers to run, comma-separated (default: every available one).
     #[arg(long, value_delimiter = ',', value_name = "NAMES")]
     controllers: Option<Vec<String>>,
-    /// Days of identification before the control start (0: a 4-day RBC warm-up instead).
-    #[arg(long, default_value_t = 4)]
+    /// Days of identification before the control start (0: a 4-day RBC warm-up instead;
+    /// at most 365).
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(..=365))]
     id_days: u32,
-    /// Days of the control period.
-    #[arg(long, default_value_t = 7)]
+    /// Days of the control period (1-365).
+    #[arg(long, default_value_t = 7, value_parser = clap::value_parser!(u32).range(1..=365))]
     control_days: u32,
     /// First day of the control period, MM-DD.
     #[arg(long, default_value = "06-05", value_parser = parse_month_day)]
@@ -234,6 +235,11 @@ fn main() -> ExitCode {
             }
         }
         if let Err(e) = cfg.validate() {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+        // And the files: a worker's refusal could only point at its log.
+        if let Err(e) = cfg.weather.load().and_then(|_| cfg.building.load()) {
             eprintln!("error: {e}");
             return ExitCode::from(2);
         }

@@ -7,10 +7,13 @@
 //! `--warm` it starts from the instance's recorded warm start (if any); with
 //! `--check-derivatives` it also checks the NLP's derivatives at the starting point with our
 //! finite differences and with Ipopt's derivative checker, and prints the error counts.
+//!
+//! Exit codes: 0 success (whatever Ipopt's status), 1 a failure while solving or checking,
+//! 2 bad input (flags, an unreadable, malformed or inconsistent instance file).
 
 use std::process::ExitCode;
 
-use lbmpc::mpc::MpcInstance;
+use lbmpc::mpc::{InstanceError, MpcInstance};
 use lbmpc::nlp::{check_derivatives, DerivativeTestOrder, FdSettings, Nlp};
 
 struct Args {
@@ -65,17 +68,32 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
+    let inst = match MpcInstance::read(&args.file) {
+        Ok(i) => i,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(2)
+            return ExitCode::from(2);
+        }
+    };
+    match run(&args, &inst) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: instance {}: {e}", args.file);
+            let input = matches!(
+                e.downcast_ref::<InstanceError>(),
+                Some(
+                    InstanceError::WarmStartShape { .. }
+                        | InstanceError::Mpc(_)
+                        | InstanceError::Building(_)
+                        | InstanceError::Learned(_)
+                )
+            );
+            ExitCode::from(if input { 2 } else { 1 })
         }
     }
 }
 
-fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
-    let inst = MpcInstance::read(&args.file)?;
+fn run(args: &Args, inst: &MpcInstance) -> Result<(), Box<dyn std::error::Error>> {
     let mut times = Vec::with_capacity(args.repeat);
     let mut last = None;
     for _ in 0..args.repeat {

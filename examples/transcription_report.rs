@@ -4,8 +4,10 @@
 //!
 //! For the learned model (LBMPC) and the plant model (EXMPC) at the MPC's shape: variables,
 //! constraints, Jacobian and Hessian nonzeros, and the median time of one constraint
-//! Jacobian and one Lagrangian Hessian evaluation over 200 repetitions.
+//! Jacobian and one Lagrangian Hessian evaluation over 200 repetitions. Exit code 2 on a
+//! bad argument.
 
+use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -15,18 +17,28 @@ use lbmpc::mpc::{MpcProblem, MpcSettings};
 use lbmpc::nlp::Nlp;
 use lbmpc::plant::{PlantModel, PlantParams};
 
-fn arg(name: &str, default: usize) -> usize {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .map(|v| {
-            v.parse().unwrap_or_else(|_| {
-                eprintln!("error: {name} needs a positive integer, got `{v}`");
-                std::process::exit(2)
-            })
-        })
-        .unwrap_or(default)
+const USAGE: &str = "usage: transcription_report [--horizon N] [--degree D]";
+
+/// `--horizon N` (1..=10000, default 48) and `--degree D` (1..=5, default 4); anything
+/// else is an error (exit code 2).
+fn parse() -> Result<(usize, usize), String> {
+    let (mut horizon, mut degree) = (48, 4);
+    let mut it = std::env::args().skip(1);
+    while let Some(flag) = it.next() {
+        let (slot, lo, hi) = match flag.as_str() {
+            "--horizon" => (&mut horizon, 1, 10_000),
+            "--degree" => (&mut degree, 1, 5),
+            "-h" | "--help" => return Err(String::new()),
+            other => return Err(format!("unknown argument `{other}`")),
+        };
+        let v = it.next().ok_or(format!("{flag} needs a value"))?;
+        *slot = v
+            .parse()
+            .ok()
+            .filter(|n| (lo..=hi).contains(n))
+            .ok_or(format!("{flag}: `{v}` is not an integer in {lo}..={hi}"))?;
+    }
+    Ok((horizon, degree))
 }
 
 fn median_us(mut f: impl FnMut()) -> f64 {
@@ -41,8 +53,12 @@ fn median_us(mut f: impl FnMut()) -> f64 {
     t[t.len() / 2]
 }
 
-fn report(name: &str, model: Arc<dyn HvacModel>, settings: &MpcSettings) {
-    let mut p = MpcProblem::new(model.as_ref(), settings).expect("valid shape");
+fn report(
+    name: &str,
+    model: Arc<dyn HvacModel>,
+    settings: &MpcSettings,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let mut p = MpcProblem::new(model.as_ref(), settings)?;
     let dims = p.nlp.dims();
     let (_, _, jnnz) = p.nlp.jacobian_shape();
     let (_, hnnz) = p.nlp.hessian_shape();
@@ -50,22 +66,44 @@ fn report(name: &str, model: Arc<dyn HvacModel>, settings: &MpcSettings) {
     let lambda: Vec<f64> = (0..dims.n_cons).map(|i| (i % 5) as f64 - 2.0).collect();
     let mut jac = vec![0.0; jnnz];
     let mut hess = vec![0.0; hnnz];
-    let t_jac = median_us(|| p.nlp.jacobian_values(&x, true, &mut jac).unwrap());
+    p.nlp.jacobian_values(&x, true, &mut jac)?;
+    p.nlp.hessian_values(&x, true, 1.0, &lambda, &mut hess)?;
+    // Evaluated once above: the timed repetitions cannot fail.
+    let t_jac = median_us(|| {
+        let _ = p.nlp.jacobian_values(&x, true, &mut jac);
+    });
     let t_hess = median_us(|| {
-        p.nlp
-            .hessian_values(&x, true, 1.0, &lambda, &mut hess)
-            .unwrap()
+        let _ = p.nlp.hessian_values(&x, true, 1.0, &lambda, &mut hess);
     });
     println!(
         "| {name} | {} | {} | {jnnz} | {hnnz} | {t_jac:.0} | {t_hess:.0} |",
         dims.n_vars, dims.n_cons
     );
+    Ok(())
 }
 
-fn main() {
-    let settings = MpcSettings::default()
-        .horizon(arg("--horizon", 48))
-        .degree(arg("--degree", 4));
+fn main() -> ExitCode {
+    let (horizon, degree) = match parse() {
+        Ok(v) => v,
+        Err(e) => {
+            if !e.is_empty() {
+                eprintln!("error: {e}");
+            }
+            eprintln!("{USAGE}");
+            return ExitCode::from(2);
+        }
+    };
+    match run(horizon, degree) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(horizon: usize, degree: usize) -> Result<(), Box<dyn std::error::Error>> {
+    let settings = MpcSettings::default().horizon(horizon).degree(degree);
     let b = Building::office5();
     println!(
         "office5 MPC, N = {}, d = {}\n",
@@ -73,8 +111,8 @@ fn main() {
     );
     println!("| model | variables | constraints | Jacobian nnz | Hessian nnz (lower) | Jacobian µs | Hessian µs |");
     println!("|---|---|---|---|---|---|---|");
-    let learned = LearnedModel::new(LearnedModelSpec::from_building(&b, MapForm::Bounded)).unwrap();
-    report("learned (bounded)", Arc::new(learned), &settings);
-    let plant = PlantModel::new(PlantParams::from_building(&b).unwrap());
-    report("plant", Arc::new(plant), &settings);
+    let learned = LearnedModel::new(LearnedModelSpec::from_building(&b, MapForm::Bounded))?;
+    report("learned (bounded)", Arc::new(learned), &settings)?;
+    let plant = PlantModel::new(PlantParams::from_building(&b)?);
+    report("plant", Arc::new(plant), &settings)
 }
