@@ -655,3 +655,13 @@ fn unknown_options_and_bad_values_exit_with_2() {
         assert_refused(&format!("{name} {}", args.join(" ")), &run, needles);
     }
 }
+
+/// Writes the small EXMPC instance of these tests to `$LBMPC_SMALL_INSTANCE` (for
+/// `.ci/valgrind`'s `solve_instance` run): `cargo test --release --test bad_input --
+/// --ignored write_small_instance`.
+#[test]
+#[ignore = "a tool for .ci/valgrind, not a test"]
+fn write_small_instance() {
+    let path = std::env::var_os("LBMPC_SMALL_INSTANCE").expect("set LBMPC_SMALL_INSTANCE");
+    plant_instance(4).write(&path).expect("writable");
+}
