@@ -159,7 +159,14 @@ pub struct Building {
 pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(
     json: &str,
 ) -> Result<T, (usize, usize, String)> {
-    let plain = |e: serde_json::Error| (e.line(), e.column(), e.to_string());
+    // serde_json's text ends in " at line L column C"; the caller reports those itself.
+    let bare = |e: &serde_json::Error| {
+        let text = e.to_string();
+        let suffix = format!(" at line {} column {}", e.line(), e.column());
+        text.strip_suffix(&suffix)
+            .map_or(text.clone(), str::to_string)
+    };
+    let plain = |e: serde_json::Error| (e.line(), e.column(), bare(&e));
     let mut de = serde_json::Deserializer::from_str(json);
     let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();
@@ -167,7 +174,11 @@ pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(
         if path.is_empty() || path == "." {
             plain(inner)
         } else {
-            (inner.line(), inner.column(), format!("`{path}`: {inner}"))
+            (
+                inner.line(),
+                inner.column(),
+                format!("`{path}`: {}", bare(&inner)),
+            )
         }
     })?;
     // Characters after the value are an error too, as in `serde_json::from_str`.
