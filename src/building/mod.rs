@@ -3,6 +3,7 @@
 
 mod description;
 mod generator;
+pub(crate) use description::parse_json;
 mod office5;
 mod validation;
 
