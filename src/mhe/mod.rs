@@ -394,8 +394,9 @@ impl MovingHorizonEstimator {
             StartPoint::Cold
         };
         let mut control = SolveControl::new();
-        if let Some(d) = self.settings.deadline {
-            control = control.deadline(started + d);
+        // A deadline too far to represent is no deadline (as in the MPC).
+        if let Some(at) = self.settings.deadline.and_then(|d| started.checked_add(d)) {
+            control = control.deadline(at);
         }
         let sol = nlp::solve(&mut problem.nlp, &options, &start, control)?;
         let solved = sol.status.is_success() && sol.x.iter().all(|v| v.is_finite());
