@@ -215,6 +215,20 @@ fn partition(names: &[String], jobs: usize) -> Vec<Vec<String>> {
         .collect()
 }
 
+/// Moves the CSV files of a worker's directory into `out` (every worker writes the same
+/// identification trace, up to its timing column; the last one moved stays).
+fn move_csvs(dir: &std::path::Path, out: &std::path::Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.extension().is_some_and(|x| x == "csv") {
+            let _ = std::fs::rename(&p, out.join(e.file_name()));
+        }
+    }
+}
+
 /// Runs the controllers in worker processes and merges their reports into `out`.
 fn run_workers(
     controllers: &[String],
@@ -276,18 +290,9 @@ fn run_workers(
             Ok(text) => {
                 let s: lbmpc::experiment::Summary = serde_json::from_str(&text)
                     .map_err(|e| fail(format!("{}: {e}", path.display())))?;
-                for c in s.controllers.values() {
-                    let _ = std::fs::rename(dir.join(&c.csv), out.join(&c.csv));
-                }
-                let trace = dir.join(lbmpc::experiment::IDENTIFICATION_CSV);
-                if trace.exists() && !out.join(lbmpc::experiment::IDENTIFICATION_CSV).exists() {
-                    let _ =
-                        std::fs::rename(&trace, out.join(lbmpc::experiment::IDENTIFICATION_CSV));
-                }
-                for name in s.errors.keys() {
-                    let csv = format!("{name}.csv");
-                    let _ = std::fs::rename(dir.join(&csv), out.join(&csv));
-                }
+                // Every CSV the worker wrote, finished or not (a worker that died keeps
+                // the rows it had).
+                move_csvs(&dir, out);
                 parts.push(s);
             }
             Err(e) if code == 2 => {
@@ -298,7 +303,15 @@ fn run_workers(
             }
             Err(e) => return Err(fail(format!("worker {i}: {}: {e}", path.display()))),
         }
-        let _ = std::fs::remove_dir_all(&dir);
+        if status.success() {
+            let _ = std::fs::remove_dir_all(&dir);
+        } else {
+            move_csvs(&dir, out);
+            eprintln!(
+                "worker {i} failed; what it wrote stays in {}",
+                dir.display()
+            );
+        }
     }
     let summary = lbmpc::experiment::Summary::merge(parts, controllers)
         .ok_or_else(|| fail("no worker ran".into()))?;
