@@ -78,7 +78,7 @@ fn one_day_rbc_run_writes_a_complete_summary_and_csvs() {
         let csv = std::fs::read_to_string(cfg.out_dir.join(format!("{name}.csv"))).unwrap();
         let lines: Vec<&str> = csv.lines().collect();
         assert_eq!(lines.len(), 1 + 288, "{name}.csv: header + 288 rows");
-        assert!(lines[0].starts_with("time,t_s,t_amb_c,ghi_w_per_m2,t_heat_c,t_cool_c"));
+        assert!(lines[0].starts_with("time,t_s,t_amb_c,ghi_w_per_m2,q_int_kw,t_heat_c,t_cool_c"));
         for col in [
             "t_zone_true_c_core",
             "t_zone_meas_c_north",
