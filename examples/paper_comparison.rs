@@ -45,9 +45,11 @@ use clap::Parser;
 use lbmpc::experiment::{
     run_experiment, BuildingSource, ControllerSetup, ExperimentConfig, ExperimentError,
     ExperimentHooks, FaultConfig, InstanceDump, LbmpcController, MheIdentification, MonthDay,
-    SupervisoryController, TerminalBar, WeatherSource, SUMMARY_FILE,
+    OfflineStart, SupervisoryController, TerminalBar, WeatherSource, SUMMARY_FILE,
 };
+use lbmpc::identification::BmsLog;
 use lbmpc::mhe::{MheDefences, MheSettings};
+use lbmpc::model::MapForm;
 
 /// Compare supervisory HVAC controllers on the paper's experiment.
 #[derive(Debug, Parser)]
@@ -134,6 +136,18 @@ struct Args {
     /// That iteration limit.
     #[arg(long, value_name = "N")]
     fault_solver_iterations: Option<u32>,
+    /// The learned model's supply-air maps (DESIGN §5): bounded (default), zone-aware or
+    /// paper.
+    #[arg(long, default_value = "bounded", value_parser = ["bounded", "zone-aware", "paper"])]
+    form: String,
+    /// Offline start: fit the learned model to this CSV of historical BMS samples (a
+    /// trajectory or identification CSV of an earlier run, or your own with the same
+    /// columns) before identification, instead of starting from random parameters.
+    #[arg(long, value_name = "FILE.csv")]
+    offline_start: Option<PathBuf>,
+    /// With --offline-start: replays of the log through the MHE.
+    #[arg(long, default_value_t = 2, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=20))]
+    offline_passes: u64,
     /// The estimator's defences: auto (recommended with faults, else off), off,
     /// recommended (gate, stuck detection, guard) or all (plus the pseudo-Huber loss).
     #[arg(long, default_value = "auto", value_parser = ["auto", "off", "recommended", "all"])]
@@ -377,12 +391,15 @@ fn main() -> ExitCode {
         return plot_only(&args.out);
     }
     let faults = args.fault_config();
+    let defences = args.defences();
+    let form = match args.form.as_str() {
+        "zone-aware" => MapForm::ZoneAware,
+        "paper" => MapForm::Paper,
+        _ => MapForm::Bounded,
+    };
+    let (offline_path, offline_passes) = (args.offline_start.clone(), args.offline_passes);
     let mut hooks = ExperimentHooks {
         progress: Box::new(TerminalBar::new()),
-        identification: Some(Box::new(MheIdentification {
-            settings: MheSettings::default().defences(args.defences()),
-            ..MheIdentification::default()
-        })),
         ..ExperimentHooks::default()
     };
     if let Some(b) = args.lbmpc_backoff {
@@ -420,6 +437,18 @@ fn main() -> ExitCode {
         faults,
         ..ExperimentConfig::default()
     };
+    let offline = match offline_start(offline_path.as_deref(), offline_passes, &cfg) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    hooks.identification = Some(Box::new(MheIdentification {
+        form,
+        settings: MheSettings::default().defences(defences),
+        offline,
+    }));
     let clock = Instant::now();
     let jobs = args.jobs.map_or_else(
         || std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -466,12 +495,15 @@ fn main() -> ExitCode {
                 sc.seed
             );
             print!("{}", summary.table());
+            // Only what happened: a fault-free run prints no fault or defence lines.
             for (name, f) in &summary.faults {
-                println!(
-                    "{name} faults: {}",
-                    serde_json::to_string(&f.injected).unwrap_or_default()
-                );
-                if let Some(d) = &f.defences {
+                if f.injected != Default::default() {
+                    println!(
+                        "{name} faults: {}",
+                        serde_json::to_string(&f.injected).unwrap_or_default()
+                    );
+                }
+                if let Some(d) = f.defences.as_ref().filter(|d| **d != Default::default()) {
                     println!(
                         "{name} defences: {}",
                         serde_json::to_string(d).unwrap_or_default()
@@ -499,6 +531,24 @@ fn main() -> ExitCode {
             ExitCode::from(if is_input(&e) { 2 } else { 1 })
         }
     }
+}
+
+/// Reads the `--offline-start` log for the building of `cfg` (bad input: exit 2).
+fn offline_start(
+    path: Option<&std::path::Path>,
+    passes: u64,
+    cfg: &ExperimentConfig,
+) -> Result<Option<OfflineStart>, String> {
+    let Some(path) = path else {
+        return Ok(None);
+    };
+    let building = cfg.building.load().map_err(|e| e.to_string())?;
+    let zones: Vec<String> = building.zones.iter().map(|z| z.name.clone()).collect();
+    let log = BmsLog::read(path, &zones, cfg.dt_s()).map_err(|e| e.to_string())?;
+    Ok(Some(OfflineStart {
+        log,
+        passes: passes as usize,
+    }))
 }
 
 fn is_input(e: &ExperimentError) -> bool {

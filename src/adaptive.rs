@@ -283,10 +283,7 @@ impl AdaptiveController {
 
     /// Coil at its setback, reheat closed: the input assumed before the first sample.
     fn rest_input(&self) -> Vec<f64> {
-        let c = PaperRbcConfig::default();
-        let mut u = vec![c.t_zs_off_c; self.model.n_zones() + 1];
-        u[0] = c.t_cs_setback_c;
-        u
+        PaperRbcConfig::default().rest_input(self.model.n_zones())
     }
 
     /// The whole state, for `save` or a database.

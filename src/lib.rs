@@ -19,6 +19,7 @@ pub mod identification;
 pub mod mhe;
 pub mod model;
 pub mod mpc;
+mod nan_as_null;
 pub mod nlp;
 pub mod plant;
 pub mod provenance;

@@ -167,3 +167,20 @@ fn on_the_learned_model_itself_the_mhe_converges_and_finds_the_capacitances() {
     let (sum_e, sum_t): (f64, f64) = (c_hat.iter().sum(), c_true.iter().sum());
     assert!((sum_e / sum_t - 1.0).abs() < 0.3, "ΣC {sum_e} vs {sum_t}");
 }
+
+#[test]
+fn a_report_with_a_diverged_start_survives_the_json_round_trip() {
+    // serde_json writes NaN as null; the figures read the report back from summary.json.
+    let s = lbmpc::identification::StartRmse {
+        start: 962,
+        zones_t_sc: f64::NAN,
+        zones: f64::NAN,
+        t_sc: 0.3,
+        t_sh: 1.2,
+    };
+    let text = serde_json::to_string(&s).unwrap();
+    assert!(text.contains("null"), "{text}");
+    let back: lbmpc::identification::StartRmse = serde_json::from_str(&text).unwrap();
+    assert!(back.zones_t_sc.is_nan() && back.zones.is_nan());
+    assert_eq!((back.start, back.t_sc, back.t_sh), (962, 0.3, 1.2));
+}

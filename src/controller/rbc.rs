@@ -82,6 +82,16 @@ impl Default for PaperRbcConfig {
     }
 }
 
+impl PaperRbcConfig {
+    /// Coil at its setback, reheat closed: u = [T_cs, T_zs (n)] of a building at rest (the
+    /// input assumed before a run's first sample).
+    pub fn rest_input(&self, n_zones: usize) -> Vec<f64> {
+        let mut u = vec![self.t_zs_off_c; n_zones + 1];
+        u[0] = self.t_cs_setback_c;
+        u
+    }
+}
+
 /// The paper's deadband rule: reheat engages below T_heat, tracks T_cool, disengages at
 /// T_cool; fixed cooling supply setpoint with night setback. Wasteful by design.
 #[derive(Debug, Clone, PartialEq)]

@@ -14,7 +14,8 @@ use super::{
 use crate::controller::RbcKind;
 use crate::excitation::Multisine;
 use crate::identification::{
-    run_identification, IdentificationConfig, IdentificationError, IdentificationPlant, StateSample,
+    offline_fit, run_identification, BmsLog, IdentificationConfig, IdentificationError,
+    IdentificationPlant, StateSample,
 };
 use crate::mhe::{DefenceCounts, MheSettings, MovingHorizonEstimator};
 use crate::model::{LearnedModel, LearnedModelSpec, MapForm};
@@ -91,6 +92,18 @@ pub struct MheIdentification {
     pub form: MapForm,
     /// MHE settings.
     pub settings: MheSettings,
+    /// Offline start: fit the parameters to this historical log first (instead of
+    /// starting the identification from random parameters).
+    pub offline: Option<OfflineStart>,
+}
+
+/// The offline start of the identification phase (module `identification::history`).
+#[derive(Debug, Clone)]
+pub struct OfflineStart {
+    /// Historical BMS samples (their weather and gains are the environment's at their times).
+    pub log: BmsLog,
+    /// Replays of the log through the MHE.
+    pub passes: usize,
 }
 
 impl Default for MheIdentification {
@@ -98,6 +111,7 @@ impl Default for MheIdentification {
         Self {
             form: MapForm::Bounded,
             settings: MheSettings::default(),
+            offline: None,
         }
     }
 }
@@ -124,7 +138,17 @@ impl PreControl for MheIdentification {
         let n = env.n_zones();
         let model = LearnedModel::new(LearnedModelSpec::from_building(env.building(), self.form))
             .map_err(pre_err)?;
-        let p0 = model.random_params(span.seed);
+        let mut p0 = model.random_params(span.seed);
+        let fit = match &self.offline {
+            Some(o) => {
+                let d = |t_s: f64| env.learned_disturbance(t_s);
+                let fit = offline_fit(&model, &self.settings, &p0, &o.log, &d, o.passes)
+                    .map_err(pre_err)?;
+                p0.clone_from(&fit.params);
+                Some(fit)
+            }
+            None => None,
+        };
         let mut mhe =
             MovingHorizonEstimator::new(model, self.settings.clone(), p0).map_err(pre_err)?;
         let excitation = Multisine::new(n, span.seed);
@@ -163,11 +187,28 @@ impl PreControl for MheIdentification {
         Ok(PreControlOutcome {
             last_measurement,
             u_last,
-            identification: Some(serde_json::to_value(&run.report).map_err(pre_err)?),
+            identification: Some(identification_json(&run.report, fit.as_ref())?),
             handoff: Some(Box::new(handoff)),
             trace: run.records,
         })
     }
+}
+
+/// The report for `summary.json`, with the offline fit (without its parameter vector)
+/// under `offline_start` when there was one.
+fn identification_json(
+    report: &crate::identification::IdentificationReport,
+    fit: Option<&crate::identification::OfflineFit>,
+) -> Result<serde_json::Value, ExperimentError> {
+    let mut v = serde_json::to_value(report).map_err(pre_err)?;
+    if let (Some(fit), Some(map)) = (fit, v.as_object_mut()) {
+        let mut f = serde_json::to_value(fit).map_err(pre_err)?;
+        if let Some(m) = f.as_object_mut() {
+            m.remove("params");
+        }
+        map.insert("offline_start".into(), f);
+    }
+    Ok(v)
 }
 
 /// The learning-based MPC: MHE estimate and parameters, learned-model economic MPC.

@@ -100,9 +100,7 @@ impl PreControl for RbcPreControl {
                 source,
             })?;
         // The input "before" the phase: coil at its setback, reheat closed.
-        let off = PaperRbcConfig::default();
-        let mut u_prev = vec![off.t_zs_off_c; n + 1];
-        u_prev[0] = off.t_cs_setback_c;
+        let u_prev = PaperRbcConfig::default().rest_input(n);
         let forecast = Forecast::new(env, span.t_start_s, span.dt_s, span.n_samples + 1);
         progress.start(
             &self.name,

@@ -6,6 +6,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+use crate::identification::zone_column;
 use crate::plant::{PlantLayout, PlantMeasurement};
 use crate::weather::Calendar;
 
@@ -41,19 +42,6 @@ pub fn format_time(calendar: &Calendar, t_s: f64) -> String {
     format!("{m:02}-{d:02} {h:02}:{min:02}")
 }
 
-/// A column-name-safe version of a zone name (letters, digits, `_` and `-` kept).
-fn column_safe(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
-}
-
 /// Writes the trajectory CSV of one controller.
 pub struct TrajectoryWriter {
     out: BufWriter<File>,
@@ -81,7 +69,7 @@ impl TrajectoryWriter {
             rows: 0,
             flush_every: flush_every.max(1),
         };
-        let zones: Vec<String> = zone_names.iter().map(|z| column_safe(z)).collect();
+        let zones: Vec<String> = zone_names.iter().map(|z| zone_column(z)).collect();
         let per_zone = |prefix: &str| -> Vec<String> {
             zones.iter().map(|z| format!("{prefix}_{z}")).collect()
         };
@@ -190,7 +178,8 @@ impl TrajectoryWriter {
 pub const IDENTIFICATION_CSV: &str = "identification.csv";
 
 /// Writes the identification phase's per-sample states (measured, true, MHE estimate of
-/// every zone, T_sc and every T_sh, °C; an empty field where a measurement is missing).
+/// every zone, T_sc and every T_sh, °C; an empty field where a measurement is missing) and
+/// the setpoints applied, so the file is also a BMS log for an offline start.
 pub fn write_identification_csv(
     path: &Path,
     calendar: &Calendar,
@@ -199,7 +188,7 @@ pub fn write_identification_csv(
 ) -> Result<(), ExperimentError> {
     let err = |e| ExperimentError::io(path, e);
     let mut out = BufWriter::new(File::create(path).map_err(err)?);
-    let zones: Vec<String> = zone_names.iter().map(|z| column_safe(z)).collect();
+    let zones: Vec<String> = zone_names.iter().map(|z| zone_column(z)).collect();
     let mut states: Vec<String> = zones.iter().map(|z| format!("t_zone_{z}")).collect();
     states.push("t_sc".into());
     states.extend(zones.iter().map(|z| format!("t_sh_{z}")));
@@ -207,6 +196,8 @@ pub fn write_identification_csv(
     for kind in ["meas", "true", "est"] {
         header.extend(states.iter().map(|s| format!("{s}_{kind}_c")));
     }
+    header.push("t_cs_set_c".into());
+    header.extend(zones.iter().map(|z| format!("t_zs_set_c_{z}")));
     header.extend(["mhe_ms", "mhe_iterations", "mhe_status"].map(String::from));
     writeln!(out, "{}", header.join(",")).map_err(err)?;
     for r in records {
@@ -216,6 +207,9 @@ pub fn write_identification_csv(
             if v.is_finite() {
                 line.push_str(&format!("{v:.4}"));
             }
+        }
+        for v in &r.input {
+            line.push_str(&format!(",{v:.4}"));
         }
         line.push_str(&format!(",{:.3},{},{}", r.wall_ms, r.iterations, r.status));
         writeln!(out, "{line}").map_err(err)?;

@@ -105,14 +105,19 @@ pub fn convergence_step(rmse: &[f64], threshold: f64, window: usize) -> Option<u
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PredictionRmse {
     /// RMSE of the zones and T_sc together over all starts and steps, K.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub mean: f64,
     /// The same per horizon step 1..H, K (H values).
+    #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub by_horizon: Vec<f64>,
     /// Zones only, K.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub zones: f64,
     /// T_sc only, K.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub t_sc: f64,
     /// Reheat supplies T_sh, K.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub t_sh: f64,
     /// First prediction start included.
     pub from_start: usize,
@@ -135,8 +140,10 @@ pub struct OutputResiduals {
     /// Output name, e.g. `T_z[2]`, `T_sc`, `T_sh[0]`.
     pub name: String,
     /// Mean residual (predicted − exact) per horizon step, K.
+    #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub mean: Vec<f64>,
     /// Standard deviation per horizon step, K.
+    #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub std: Vec<f64>,
 }
 
@@ -223,12 +230,16 @@ pub struct SolveStats {
     /// Solves whose result was not adopted (Ipopt failure).
     pub failures: usize,
     /// Median wall time per sample, ms.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub median_ms: f64,
     /// 95th percentile, ms.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub p95_ms: f64,
     /// Maximum, ms.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub max_ms: f64,
     /// Median Ipopt iterations.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub iterations_median: f64,
     /// Maximum Ipopt iterations.
     pub iterations_max: usize,

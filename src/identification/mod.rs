@@ -7,6 +7,7 @@
 //! at k..k+H−1 and the measured disturbances, against the noise-free plant at k+1..k+H; it
 //! is computed once sample k + H has happened, so the loop keeps H samples of history.
 
+pub mod history;
 mod metrics;
 mod plant;
 mod reference;
@@ -18,6 +19,9 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+pub use history::{
+    offline_fit, zone_column, BmsLog, HistoryError, LogSample, OfflineFit, OfflinePass,
+};
 pub use metrics::{
     convergence_step, prediction_record, residual_stats, solve_stats, OutputResiduals,
     PredictionRecord, PredictionRmse, SolveStats, DIVERGED_K, PREDICTION_SUBSTEPS,
@@ -58,6 +62,9 @@ pub enum IdentificationError {
         /// The length required.
         want: usize,
     },
+    /// The historical log of an offline start is unusable.
+    #[error(transparent)]
+    History(#[from] HistoryError),
     /// A configuration value is unusable.
     #[error("identification config `{field}` = {value}: {reason}")]
     Config {
@@ -109,18 +116,24 @@ pub struct SampleRecord {
     /// Sample index k.
     pub k: usize,
     /// Time, s.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub t_s: f64,
     /// Measured states (NaN where missing; serialised as null).
+    #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub measured: Vec<f64>,
     /// Noise-free states.
+    #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub exact: Vec<f64>,
     /// MHE estimate of the states at k.
+    #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub estimate: Vec<f64>,
     /// Applied input u_k.
+    #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub input: Vec<f64>,
     /// Ipopt iterations.
     pub iterations: usize,
     /// Wall time of the MHE step, ms.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub wall_ms: f64,
     /// Ipopt status (empty when nothing was solved).
     pub status: String,
@@ -134,12 +147,16 @@ pub struct StartRmse {
     /// Start sample k.
     pub start: usize,
     /// Zones and T_sc together, K.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub zones_t_sc: f64,
     /// Zones only, K.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub zones: f64,
     /// T_sc only, K.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub t_sc: f64,
     /// Reheat supplies, K.
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
     pub t_sh: f64,
 }
 
@@ -169,6 +186,7 @@ pub struct IdentificationReport {
     /// MHE solve statistics over all samples.
     pub mhe: SolveStats,
     /// Final parameter estimate.
+    #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub final_params: Vec<f64>,
 }
 
