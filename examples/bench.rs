@@ -58,8 +58,7 @@ struct Args {
     /// Start warm LBMPC solves from the shifted solution as it is (no re-simulation).
     #[arg(long)]
     no_warm_repair: bool,
-    /// Zone counts of the n-scaling (generated buildings); default 5,10,20,40 (5,10,20
-    /// with --quick).
+    /// Zone counts of the n-scaling (generated buildings); default 5,10,20.
     #[arg(long, value_delimiter = ',')]
     zones: Vec<usize>,
     /// Where to write the JSON report.
@@ -565,11 +564,16 @@ fn scaling(
     }
     out.insert("mpc_degree".into(), json!({"rows": rows}));
 
-    let zone_counts: &[usize] = if ctx.quick {
+    // 40 zones only on request (`--zones 5,10,20,40`): it alone takes minutes.
+    let zone_counts: &[usize] = if args.zones.is_empty() {
         &[5, 10, 20]
     } else {
-        &[5, 10, 20, 40]
+        &args.zones
     };
+    // With MC64 scaling (`mumps_permuting_scaling` 6) a 20-zone solve runs into the 60 s
+    // deadline; the zone scaling uses what `MpcSettings::learned()` sets.
+    let mut zone_settings = inst.settings.clone();
+    zone_settings.ipopt = zone_settings.ipopt.with("mumps_permuting_scaling", 0);
     let mut rows = Vec::new();
     let mut pts = Vec::new();
     let mut n20 = None;
@@ -585,7 +589,7 @@ fn scaling(
         let (c, w) = mpc_model_loop(
             Arc::new(lm),
             &b,
-            &inst.settings,
+            &zone_settings,
             &p,
             &xc,
             &xd,

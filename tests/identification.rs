@@ -66,6 +66,11 @@ fn residual_stats_average_over_starts_and_skip_failed_ones() {
     // Step 1 over zones and T_sc: values 1, −1, 3, −3 → RMSE √5.
     assert!((rmse.by_horizon[0] - 5f64.sqrt()).abs() < 1e-12);
     assert!((rmse.t_sh - ((4.0 + 36.0 + 1.0 + 9.0) / 4f64).sqrt()).abs() < 1e-12);
+    // Nothing usable (the paper form on the real plant did this): NaN, not a perfect 0.
+    let (rmse, out) = residual_stats(&records, 4, 1, 2);
+    assert_eq!((rmse.starts, rmse.diverged_starts), (0, 1));
+    assert!(rmse.mean.is_nan() && rmse.zones.is_nan() && rmse.by_horizon[0].is_nan());
+    assert!(out[0].mean[0].is_nan());
 }
 
 /// Mean of the 4-hour RMSEs of the starts in `range`.
@@ -127,23 +132,24 @@ fn one_day_on_the_real_plant_cuts_the_prediction_rmse_five_fold() {
 }
 
 #[test]
-fn on_the_learned_model_itself_the_mhe_converges_and_finds_the_capacitances() {
-    // The plant is the learned model with known (reference) parameters, noise σ 0.2 K.
-    // One day here; the two-day claim (4-hour RMSE below 0.2 K) is measured with
-    // `examples/identify.rs --learned-plant` (see the report).
+fn on_the_learned_model_itself_the_mhe_reaches_0_2_k_in_two_days_and_finds_the_capacitances() {
+    // The plant is the learned model with known (reference) parameters, noise σ 0.2 K,
+    // under the multisine excitation. Window M = 48: with the default M = 24 the last-12-h
+    // mean is 0.221 K after two days, with M = 48 0.136 K (`identify --learned-plant
+    // --days 2 [--horizon 48]`).
     let model = mhe_support::office5_model(MapForm::Bounded);
     let mut plant = mhe_support::learned_plant(&model, 3);
     let excitation = Multisine::new(5, 11);
     let p0 = model.random_params(1);
     let p_true = reference_params(&model, &Building::office5()).expect("reference");
-    let mut mhe =
-        MovingHorizonEstimator::new(model.clone(), MheSettings::default(), p0).expect("mhe");
+    let settings = MheSettings::default().horizon(48);
+    let mut mhe = MovingHorizonEstimator::new(model.clone(), settings, p0).expect("mhe");
     let run = run_identification(
         &mut plant,
         &excitation,
         &mut mhe,
         &IdentificationConfig {
-            samples: 288 + 48,
+            samples: 2 * 288,
             convergence_threshold_k: 0.2,
             record_samples: false,
             ..IdentificationConfig::default()
@@ -152,11 +158,17 @@ fn on_the_learned_model_itself_the_mhe_converges_and_finds_the_capacitances() {
     .expect("runs");
     let r = &run.report;
     let at_start = r.rmse_by_start[0].zones_t_sc;
-    let late = mean_rmse(r, 240..288);
+    // The last 12 h of prediction starts that the two days can score (starts 384-528).
+    let n_starts = r.rmse_by_start.len();
+    let late = mean_rmse(r, n_starts - 144..n_starts);
     println!(
-        "learned plant: 4-hour RMSE {at_start:.2} K at the start, {late:.3} K over starts 240-288"
+        "learned plant: 4-hour RMSE {at_start:.2} K at the start, {late:.3} K over the last 12 h of day 2"
     );
-    assert!(late < 0.4, "{late}");
+    assert!(
+        at_start > 5.0,
+        "the random start predicts badly: {at_start}"
+    );
+    assert!(late < 0.2, "{late}");
     let l = model.layout();
     let c_hat = &r.final_params[l.c_mj_per_k..l.c_mj_per_k + 5];
     let c_true = &p_true[l.c_mj_per_k..l.c_mj_per_k + 5];

@@ -170,7 +170,12 @@ pub fn residual_stats(
         .filter(|r| r.residuals.iter().flatten().all(|v| v.abs() <= DIVERGED_K))
         .collect();
     let diverged = finite.len() - used.len();
-    let count = used.len().max(1) as f64;
+    // No usable start: every statistic is NaN (null in JSON), never a perfect-looking 0.
+    let count = if used.is_empty() {
+        f64::NAN
+    } else {
+        used.len() as f64
+    };
     let mut sum = vec![vec![0.0; n_x]; horizon];
     let mut sum_sq = vec![vec![0.0; n_x]; horizon];
     for r in &used {
@@ -190,7 +195,7 @@ pub fn residual_stats(
                 c += count;
             }
         }
-        (t / f64::max(c, 1.0)).sqrt()
+        (t / c).sqrt()
     };
     let rmse = PredictionRmse {
         mean: ms(0..n_zones + 1, 0..horizon),
