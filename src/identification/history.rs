@@ -61,14 +61,12 @@ pub enum HistoryError {
         message: String,
     },
     /// A column the fit needs is absent.
-    #[error("{}: no column `{column}` (nor `{alternative}`) in the header", path.display())]
+    #[error("{}: no column {} in the header", path.display(), names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(" or "))]
     MissingColumn {
         /// The file.
         path: PathBuf,
-        /// The trajectory-style name.
-        column: String,
-        /// The identification-trace-style name.
-        alternative: String,
+        /// The names it may have (trajectory style first, then identification-trace style).
+        names: Vec<String>,
     },
     /// A field is not a usable number.
     #[error("{}: line {line}, column `{column}`: `{value}` {reason}", path.display())]
@@ -170,36 +168,36 @@ impl BmsLog {
             .iter()
             .map(str::to_string)
             .collect();
-        let find = |column: String, alternative: String| {
+        // A column under any of its names; errors then quote the name the file uses.
+        let find = |names: Vec<String>| {
             header
                 .iter()
-                .position(|h| *h == column || *h == alternative)
-                .map(|i| (i, column.clone()))
+                .position(|h| names.contains(h))
+                .map(|i| (i, header[i].clone()))
                 .ok_or(HistoryError::MissingColumn {
                     path: path.to_path_buf(),
-                    column,
-                    alternative,
+                    names,
                 })
         };
         let zones: Vec<String> = zone_names.iter().map(|z| zone_column(z)).collect();
-        let t_col = find("t_s".into(), "t_s".into())?;
+        let t_col = find(vec!["t_s".into()])?;
         let mut y_cols = Vec::new();
         for z in &zones {
-            y_cols.push(find(
+            y_cols.push(find(vec![
                 format!("t_zone_meas_c_{z}"),
                 format!("t_zone_{z}_meas_c"),
-            )?);
+            ])?);
         }
-        y_cols.push(find("t_sc_meas_c".into(), "t_sc_meas_c".into())?);
+        y_cols.push(find(vec!["t_sc_meas_c".into()])?);
         for z in &zones {
-            y_cols.push(find(
+            y_cols.push(find(vec![
                 format!("t_sh_meas_c_{z}"),
                 format!("t_sh_{z}_meas_c"),
-            )?);
+            ])?);
         }
-        let mut u_cols = vec![find("t_cs_set_c".into(), "t_cs_set_c".into())?];
+        let mut u_cols = vec![find(vec!["t_cs_set_c".into()])?];
         for z in &zones {
-            u_cols.push(find(format!("t_zs_set_c_{z}"), format!("t_zs_set_c_{z}"))?);
+            u_cols.push(find(vec![format!("t_zs_set_c_{z}")])?);
         }
         let mut samples: Vec<LogSample> = Vec::new();
         for record in reader.records() {
