@@ -27,9 +27,9 @@ use lbmpc::identification::{reference_params, warm_up, BuildingPlant, Identifica
 use lbmpc::mhe::{MheSettings, MovingHorizonEstimator};
 use lbmpc::model::{HvacModel, LearnedModel, LearnedModelSpec, MapForm};
 use lbmpc::mpc::{EconomicMpc, ModelKind, MpcInput, MpcInstance, MpcSettings, MpcStep};
-use lbmpc::nlp::{IpoptOptions, SolveStats};
+use lbmpc::nlp::{IpoptOptions, OptionValue, SolveStats};
 use lbmpc::plant::SimulatorConfig;
-use lbmpc::transcription::simulate;
+use lbmpc::transcription::{rk4_substeps, simulate};
 use lbmpc::weather::{Calendar, Weather};
 
 #[derive(Parser, Debug)]
@@ -51,8 +51,8 @@ struct Args {
     /// Extra Ipopt option for every MPC and MHE solve, NAME=VALUE (repeatable).
     #[arg(long = "ipopt", value_name = "NAME=VALUE")]
     ipopt: Vec<String>,
-    /// Extra Ipopt option for the LBMPC MPC solves only, NAME=VALUE (repeatable); e.g.
-    /// `mumps_permuting_scaling=0`, what `MpcSettings::learned()` sets.
+    /// Extra Ipopt option for the LBMPC MPC solves only, NAME=VALUE (repeatable), on top of
+    /// `MpcSettings::learned()`'s (e.g. `mumps_permuting_scaling=1` to undo its choice).
     #[arg(long = "lbmpc-ipopt", value_name = "NAME=VALUE")]
     lbmpc_ipopt: Vec<String>,
     /// Start warm LBMPC solves from the shifted solution as it is (no re-simulation).
@@ -205,16 +205,12 @@ fn growth_exponent(points: &[(f64, f64)]) -> f64 {
     sxy / sxx
 }
 
+/// The options with `NAME=VALUE` assignments on top (checked when the flags are parsed).
 fn with_extra(mut o: IpoptOptions, extra: &[String]) -> IpoptOptions {
     for kv in extra {
-        let (k, v) = kv.split_once('=').unwrap_or((kv, ""));
-        o = if let Ok(i) = v.parse::<i32>() {
-            o.with(k, i)
-        } else if let Ok(f) = v.parse::<f64>() {
-            o.with(k, f)
-        } else {
-            o.with(k, v)
-        };
+        if let Ok((name, value)) = OptionValue::parse_assignment(kv) {
+            o.set(&name, value);
+        }
     }
     o
 }
@@ -371,7 +367,7 @@ fn mpc_model_loop(
             &f.disturbances[..2],
             settings.dt_s,
             &taus,
-            4,
+            rk4_substeps(&taus, settings.dt_s, 30.0, 4),
         );
         xc = traj.xc[1].clone();
         xd = traj.xd[1].clone();
@@ -391,11 +387,17 @@ fn read_adjusted(
 ) -> Result<Vec<MpcInstance>, Box<dyn std::error::Error>> {
     let mut v = read_instances(&args.instances, prefix)?;
     for i in &mut v {
+        if prefix == "lbmpc-" {
+            // The experiment's LBMPC settings (`MpcSettings::learned()`: its Ipopt options,
+            // warm starts repaired), also on instances of runs from before they were.
+            for (name, value) in MpcSettings::learned().ipopt.entries() {
+                i.settings.ipopt.set(name, value.clone());
+            }
+        }
         i.settings.ipopt = with_extra(i.settings.ipopt.clone(), &args.ipopt);
         if prefix == "lbmpc-" {
             i.settings.ipopt = with_extra(i.settings.ipopt.clone(), &args.lbmpc_ipopt);
         }
-        // The learned model's settings repair warm starts (`MpcSettings::learned()`).
         i.settings.warm_resimulate = prefix == "lbmpc-" && !args.no_warm_repair;
     }
     Ok(v)
@@ -706,6 +708,14 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
+    for (flag, kvs) in [
+        ("--ipopt", &args.ipopt),
+        ("--lbmpc-ipopt", &args.lbmpc_ipopt),
+    ] {
+        for kv in kvs {
+            OptionValue::parse_assignment(kv).map_err(|e| format!("{flag}: {e}"))?;
+        }
+    }
     for s in &args.only {
         if !["defaults", "lbmpc", "exmpc", "mhe", "scaling"].contains(&s.as_str()) {
             return Err(format!(

@@ -1,12 +1,14 @@
 //! Solves one MPC problem instance written by a run (`--dump-instances`) or by hand.
 //!
 //! cargo run --release --example solve_instance -- FILE.json [--repeat R] [--warm]
-//!     [--check-derivatives]
+//!     [--check-derivatives] [--option NAME=VALUE]...
 //!
 //! Prints the objective, status, iterations and the median wall time over R solves; with
 //! `--warm` it starts from the instance's recorded warm start (if any); with
 //! `--check-derivatives` it also checks the NLP's derivatives at the starting point with our
-//! finite differences and with Ipopt's derivative checker, and prints the error counts.
+//! finite differences and with Ipopt's derivative checker, and prints the error counts;
+//! `--option` sets an Ipopt option on top of the instance's own (an integer, a number or a
+//! string, e.g. `--option print_level=5 --option print_timing_statistics=yes`).
 //!
 //! Exit codes: 0 success (whatever Ipopt's status), 1 a failure while solving or checking,
 //! 2 bad input (flags, an unreadable, malformed or inconsistent instance file).
@@ -14,13 +16,14 @@
 use std::process::ExitCode;
 
 use lbmpc::mpc::{InstanceError, MpcInstance};
-use lbmpc::nlp::{check_derivatives, DerivativeTestOrder, FdSettings, Nlp};
+use lbmpc::nlp::{check_derivatives, DerivativeTestOrder, FdSettings, Nlp, OptionValue};
 
 struct Args {
     file: String,
     repeat: usize,
     warm: bool,
     check: bool,
+    options: Vec<(String, OptionValue)>,
 }
 
 fn parse() -> Result<Args, String> {
@@ -30,6 +33,7 @@ fn parse() -> Result<Args, String> {
         repeat: 1,
         warm: false,
         check: false,
+        options: Vec::new(),
     };
     while let Some(arg) = it.next() {
         match arg.as_str() {
@@ -43,6 +47,11 @@ fn parse() -> Result<Args, String> {
             }
             "--warm" => a.warm = true,
             "--check-derivatives" => a.check = true,
+            "--option" => {
+                let v = it.next().ok_or("--option needs NAME=VALUE")?;
+                a.options
+                    .push(OptionValue::parse_assignment(&v).map_err(|e| format!("--option: {e}"))?);
+            }
             "-h" | "--help" => return Err(String::new()),
             s if s.starts_with('-') => return Err(format!("unknown option `{s}`")),
             s if a.file.is_empty() => a.file = s.to_string(),
@@ -63,13 +72,19 @@ fn main() -> ExitCode {
                 eprintln!("error: {e}");
             }
             eprintln!(
-                "usage: solve_instance FILE.json [--repeat R] [--warm] [--check-derivatives]"
+                "usage: solve_instance FILE.json [--repeat R] [--warm] [--check-derivatives] \
+                 [--option NAME=VALUE]..."
             );
             return ExitCode::from(2);
         }
     };
     let inst = match MpcInstance::read(&args.file) {
-        Ok(i) => i,
+        Ok(mut i) => {
+            for (name, value) in &args.options {
+                i.settings.ipopt.set(name, value.clone());
+            }
+            i
+        }
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(2);

@@ -69,7 +69,7 @@ impl Default for AdaptiveSettings {
         Self {
             form: MapForm::Bounded,
             mhe: MheSettings::default(),
-            mpc: MpcSettings::default()
+            mpc: MpcSettings::learned()
                 .comfort_backoff(MpcSettings::LEARNED_COMFORT_BACKOFF_K)
                 .t_cs_bounds(11.0, 24.0)
                 .t_zs_bounds(14.0, 26.0),

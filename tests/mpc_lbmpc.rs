@@ -16,7 +16,8 @@ use lbmpc::experiment::{
 use lbmpc::identification::reference_params;
 use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
 use lbmpc::mpc::{EconomicMpc, InputSource, ModelKind, MpcInput, MpcInstance, MpcSettings};
-use lbmpc::nlp::DerivativeTestOrder;
+use lbmpc::nlp::{DerivativeTestOrder, Nlp, StartPoint};
+use lbmpc::transcription::Src;
 
 /// The learned-model MPC with fixed reference parameters and measured states.
 struct ReferenceLbmpc {
@@ -154,5 +155,47 @@ fn lbmpc_with_reference_parameters_beats_the_rbc_over_a_day_and_its_instance_che
         let r = inst.ipopt_derivative_check(horizon, order).unwrap();
         assert_eq!(r.errors, 0, "{order:?}: {:#?}", r.flagged);
     }
+
+    // The learned model's T_sc and T_sh,i limits are bounds on those states, and
+    // T_sc ≤ T_sh,i is left to the bounded form's construction: per node only the
+    // collocation (4·5), continuity (5), discrete (6), comfort (2·5) and T_mix rows remain,
+    // and a solve from the cold guess still meets every one of those limits.
+    let mut mpc = inst.build_mpc().unwrap();
+    mpc.load_with_cold_guess(&inst.mpc_input()).unwrap();
+    let nlp = &mut mpc.problem_mut().nlp;
+    assert_eq!(nlp.n_rows(), 48 * (20 + 5 + 6 + 10 + 1));
+    let sol = lbmpc::nlp::solve(
+        nlp,
+        &inst.settings.ipopt,
+        &StartPoint::Cold,
+        Default::default(),
+    )
+    .unwrap();
+    assert!(sol.status.is_success(), "{:?}", sol.status);
+    let b = nlp.bounds();
+    let mut occupied_limit = false;
+    for l in 1..=48 {
+        let Src::Var(sc) = nlp.xd_node(l)[0] else {
+            panic!("T_sc at node {l} is not a variable")
+        };
+        let t_sc = sol.x[sc];
+        assert!(b.x_lower[sc] == inst.settings.t_sc_min_c && b.x_upper[sc] <= 30.0);
+        assert!(
+            t_sc >= b.x_lower[sc] - 1e-6 && t_sc <= b.x_upper[sc] + 1e-6,
+            "{l}"
+        );
+        occupied_limit |= b.x_upper[sc] == 20.0;
+        for &src in &nlp.xd_node(l)[1..] {
+            let t_sh = nlp.value(src, &sol.x);
+            assert!(
+                t_sh >= t_sc && t_sh <= inst.settings.t_sh_max_c + 1e-6,
+                "{l}: {t_sh}"
+            );
+        }
+    }
+    assert!(
+        occupied_limit,
+        "the horizon reaches occupied hours (T_sc^u = 20 °C)"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -265,7 +265,7 @@ fn learned_free_nlp(model: &LearnedModel, k_n: usize, seed: u64) -> (Collocation
         }
     }
     for k in 0..k_n {
-        for &w in nlp.noise(k) {
+        for &w in nlp.discrete_noise(k) {
             x[w] = rng.random_range(-0.5..0.5);
         }
     }
@@ -394,11 +394,17 @@ fn office5_mpc_transcription_sizes_follow_the_layout() {
         cols,
         n_h * (n + n + 1) + n_h * d * n + n_h * (n + 1) + n_h * 2 * n
     );
-    // Collocation, continuity, discrete maps; per node: comfort (2n), T_sc, T_mix, T_sh (2n).
+    // Collocation, continuity, discrete maps; per node: comfort (2n) and T_mix. T_sc and
+    // T_sh,i are states of the learned model, so their limits are bounds, and the bounded
+    // form keeps T_sc ≤ T_sh,i by construction (no rows).
     assert_eq!(
         rows,
-        n_h * d * n + n_h * n + n_h * (n + 1) + n_h * (4 * n + 2)
+        n_h * d * n + n_h * n + n_h * (n + 1) + n_h * (2 * n + 1)
     );
+    // The zone-aware form has no such guarantee: T_sc ≤ T_sh,i stays, n rows per node.
+    let zone_aware = office5_learned(MapForm::ZoneAware, SupplyHold::FirstOrder);
+    let q = MpcProblem::new(&zone_aware, &MpcSettings::default()).unwrap();
+    assert_eq!(q.nlp.jacobian_shape().0, rows + n_h * n);
     assert!(
         jnnz < rows * 8,
         "the Jacobian is sparse: {jnnz} nonzeros for {rows} rows"
@@ -409,4 +415,6 @@ fn office5_mpc_transcription_sizes_follow_the_layout() {
     println!("plant MPC N={n_h} d={d}: {cols} variables, {rows} rows, {jnnz} Jacobian nnz");
     let nx = 4 * n + 2;
     assert_eq!(cols, n_h * nx + n_h * d * nx + n_h * (n + 1) + n_h * 2 * n);
+    // The plant's T_sc and T_sh are functions of its state: every limit is a row.
+    assert_eq!(rows, n_h * d * nx + n_h * nx + n_h * (4 * n + 2));
 }

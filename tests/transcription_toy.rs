@@ -182,6 +182,13 @@ fn toy_maps_match_finite_differences() {
 
 /// A problem using every feature of the transcription.
 pub fn toy_problem(spec: OcpSpec) -> CollocationNlp {
+    toy_problem_with(spec, false)
+}
+
+/// The toy problem; with `explicit_jumps` the continuous states' process noise is a
+/// variable v_k tied to the jump by a row v_k − (x_c,k+1 − x_c,{k,d}) = 0 (the formulation
+/// the transcription eliminates), penalised instead of the jump itself.
+fn toy_problem_with(spec: OcpSpec, explicit_jumps: bool) -> CollocationNlp {
     let mut b = OcpBuilder::new(&Toy, spec).expect("valid spec");
     let k_n = spec.intervals;
     for k in 1..=k_n {
@@ -211,8 +218,19 @@ pub fn toy_problem(spec: OcpSpec) -> CollocationNlp {
             None => b.add_objective_quadratic(&[(u, 1.0)], -1.0, 0.2),
         };
         if spec.process_noise {
-            for w in b.noise(k).to_vec() {
-                b.add_objective_quadratic(&[(Src::Var(w), 1.0)], 0.0, 10.0);
+            for s in 0..3 {
+                let jump = b.noise_terms(k, s);
+                if explicit_jumps && s < 2 {
+                    let v = b
+                        .add_variables(1, f64::NEG_INFINITY, f64::INFINITY, None)
+                        .start;
+                    let mut row = jump;
+                    row.push((Src::Var(v), -1.0));
+                    b.add_row(&row, 0.0, 0.0, None);
+                    b.add_objective_quadratic(&[(Src::Var(v), 1.0)], 0.0, 10.0);
+                } else {
+                    b.add_objective_quadratic(&jump, 0.0, 10.0);
+                }
             }
         }
     }
@@ -261,16 +279,69 @@ pub fn full_spec() -> OcpSpec {
 #[test]
 fn layout_counts_match_the_spec() {
     let nlp = toy_problem(full_spec());
-    // Variables: nodes 5×(2+1), colloc 4×3×2, inputs 4, params 2, noise 4×3, slacks 4.
-    assert_eq!(nlp.n_vars(), 15 + 24 + 4 + 2 + 12 + 4);
-    // Rows: colloc 4×3×2, continuity 4×2, discrete 4×1, band 4, qa 4.
-    assert_eq!(nlp.n_rows(), 24 + 8 + 4 + 4 + 4);
+    // Variables: nodes 5×(2+1), colloc 4×3×2, inputs 4, params 2, noise on the discrete
+    // state 4×1 (the continuous states' noise is the jump at the node), slacks 4.
+    assert_eq!(nlp.n_vars(), 15 + 24 + 4 + 2 + 4 + 4);
+    // Rows: colloc 4×3×2, discrete 4×1, band 4, qa 4; no continuity rows.
+    assert_eq!(nlp.n_rows(), 24 + 4 + 4 + 4);
     let (rows, cols, nnz) = nlp.jacobian_shape();
-    assert_eq!((rows, cols), (44, 61));
+    assert_eq!((rows, cols), (36, 53));
     assert!(
         nnz > 0 && nnz < rows * cols / 4,
         "Jacobian should be sparse: {nnz}"
     );
+    // Without process noise the continuity rows (4×2) tie the nodes to the last points.
+    let nlp = toy_problem(OcpSpec {
+        process_noise: false,
+        ..full_spec()
+    });
+    assert_eq!(nlp.n_vars(), 15 + 24 + 4 + 2 + 4);
+    assert_eq!(nlp.n_rows(), 24 + 8 + 4 + 4 + 4);
+}
+
+#[test]
+fn eliminated_continuity_keeps_the_optimum_of_the_explicit_formulation() {
+    let solve = |nlp: &mut CollocationNlp| {
+        let sol = lbmpc::nlp::solve(
+            nlp,
+            &IpoptOptions::new().tol(1e-10),
+            &Default::default(),
+            Default::default(),
+        )
+        .expect("solve runs");
+        assert!(sol.status.is_success(), "{:?}", sol.status);
+        sol
+    };
+    let mut implicit = toy_problem(full_spec());
+    let mut explicit = toy_problem_with(full_spec(), true);
+    assert_eq!(explicit.n_rows(), implicit.n_rows() + 8);
+    let (a, b) = (solve(&mut implicit), solve(&mut explicit));
+    println!(
+        "objective {} (jump penalised) vs {} (explicit rows)",
+        a.objective, b.objective
+    );
+    assert!((a.objective - b.objective).abs() < 1e-7 * (1.0 + b.objective.abs()));
+    for k in 0..=4 {
+        let (xa, xb) = (
+            implicit.values(implicit.xc_node(k), &a.x),
+            explicit.values(explicit.xc_node(k), &b.x),
+        );
+        for (va, vb) in xa.iter().zip(&xb) {
+            assert!((va - vb).abs() < 1e-6, "node {k}: {xa:?} vs {xb:?}");
+        }
+    }
+    // The jump is non-zero at the optimum: the noise is doing work, not vanishing.
+    let jumps: f64 = (0..4)
+        .map(|k| {
+            let terms = implicit.noise_terms(k, 0);
+            terms
+                .iter()
+                .map(|&(src, c)| c * implicit.value(src, &a.x))
+                .sum::<f64>()
+                .abs()
+        })
+        .sum();
+    assert!(jumps > 1e-6, "{jumps}");
 }
 
 #[test]

@@ -224,9 +224,13 @@ impl LbmpcController {
     /// Comfort back-off of the experiment's LBMPC, K (see `MpcSettings::comfort_backoff_k`).
     pub const COMFORT_BACKOFF_K: f64 = MpcSettings::LEARNED_COMFORT_BACKOFF_K;
 
-    /// The experiment's LBMPC settings: DESIGN.md §8 with [`Self::COMFORT_BACKOFF_K`].
+    /// The experiment's LBMPC settings: DESIGN.md §8 as [`MpcSettings::learned`] tunes it
+    /// for a learned model, with [`Self::COMFORT_BACKOFF_K`]. Against the plain defaults
+    /// over 3 days (Miami, 7-9 June after 2 identification days, seed 1): 2794.4 vs
+    /// 2796.3 kWh, discomfort 0.004 vs 0.010 K·h/zone, no fallbacks either way, MPC p95
+    /// 601 vs 1301 ms (README, Benchmarks).
     pub fn default_settings() -> MpcSettings {
-        MpcSettings::default().comfort_backoff(Self::COMFORT_BACKOFF_K)
+        MpcSettings::learned().comfort_backoff(Self::COMFORT_BACKOFF_K)
     }
 
     /// LBMPC from the identification phase's hand-off; `settings` is narrowed to the input

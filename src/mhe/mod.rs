@@ -356,7 +356,7 @@ impl MovingHorizonEstimator {
                     x[*i] = v;
                 }
             }
-            for &i in nlp.noise(intervals - 1) {
+            for &i in nlp.discrete_noise(intervals - 1) {
                 x[i] = 0.0;
             }
             let mut ws = *options.warm_start();

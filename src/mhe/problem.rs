@@ -95,8 +95,9 @@ impl MheProblem {
             })
             .collect();
         for k in 0..intervals {
-            for (s, &w) in b.noise(k).to_vec().iter().enumerate() {
-                b.add_objective_quadratic(&[(Src::Var(w), 1.0)], 0.0, settings.pw.for_state(s, n));
+            for s in 0..2 * n + 1 {
+                let w = b.noise_terms(k, s);
+                b.add_objective_quadratic(&w, 0.0, settings.pw.for_state(s, n));
             }
         }
         let (p_lo, p_hi) = model.param_bounds();

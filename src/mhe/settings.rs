@@ -170,7 +170,14 @@ impl Default for MheSettings {
             warm_start: true,
             warm_mu_init: 1e-4,
             deadline: None,
-            ipopt: IpoptOptions::new().tol(1e-6).max_iter(300),
+            // Acceptable at 1e-4 after 5 iterates: an early window from random parameters
+            // can stall at a dual infeasibility of ~5e-5 (a usable estimate) and then wander
+            // into a failed restoration (seed 2, sample 2 of `tests/mhe_estimator.rs`).
+            ipopt: IpoptOptions::new()
+                .tol(1e-6)
+                .acceptable_tol(1e-4)
+                .acceptable_iter(5)
+                .max_iter(300),
             defences: MheDefences::default(),
         }
     }

@@ -10,6 +10,19 @@ use crate::transcription::CollocationModel;
 pub trait HvacModel: CollocationModel + Send + Sync {
     /// Number of zones n.
     fn n_zones(&self) -> usize;
+
+    /// The node-state index (continuous states, then discrete) that output `o` is
+    /// identically, if any: the MPC then bounds that variable instead of adding a
+    /// constraint row on the output (two KKT rows fewer per node and limit).
+    fn output_state(&self, _o: usize) -> Option<usize> {
+        None
+    }
+
+    /// Whether T_sh,i ≥ T_sc holds by construction at every node the discrete maps produce
+    /// (DESIGN §5's bounded form), so that the MPC's constraint on it can never bind.
+    fn reheat_at_least_cooling(&self) -> bool {
+        false
+    }
 }
 
 /// Indices into the output vector of an [`HvacModel`] with n zones.

@@ -13,12 +13,15 @@ pub use instance::{
     InstanceError, InstanceInput, InstanceSolution, ModelKind, MpcInstance, WarmStartData,
     MPC_INSTANCE_SCHEMA,
 };
-pub use problem::{MpcProblem, J_PER_KWH};
+pub use problem::{MpcProblem, OutputLimit, J_PER_KWH};
 pub use settings::MpcSettings;
 
 use crate::model::HvacModel;
 use crate::nlp::{self, SolveControl, SolveStats, SolveStatus, StartPoint, WarmStart};
-use crate::transcription::{simulate, TranscriptionError};
+use crate::transcription::{rk4_substeps, simulate, TranscriptionError};
+
+/// Longest RK4 step of the simulated starting points (cold guess, warm-start repair), s.
+const GUESS_MAX_STEP_S: f64 = 30.0;
 
 /// What the MPC knows about the next N samples.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -338,6 +341,7 @@ impl EconomicMpc {
     fn guess_from_inputs(&mut self, input: &MpcInput<'_>, inputs: &[Vec<f64>]) {
         let n_h = self.settings.horizon;
         let taus = self.problem.nlp.point_taus();
+        let substeps = rk4_substeps(&taus, self.settings.dt_s, GUESS_MAX_STEP_S, 4);
         let traj = simulate(
             self.model.as_ref(),
             input.xc,
@@ -347,7 +351,7 @@ impl EconomicMpc {
             &input.forecast.disturbances,
             self.settings.dt_s,
             &taus,
-            4,
+            substeps,
         );
         let p = &mut self.problem;
         p.nlp.set_guess_from_trajectory(&traj);

@@ -2,7 +2,10 @@
 //!
 //! min Σ_{l=1..N} (P_c,l + P_h,l)·Δt/3.6e6 + Σ_{l=0..N−1} R‖u_l − u_{l−1}‖² + ρ Σ (s⁻ + s⁺)
 //! s.t. the model, T_heat − s⁻ ≤ T_z ≤ T_cool + s⁺, T_sc,min ≤ T_sc ≤ T_sc^u(t_l),
-//! T_sc ≤ T_sh,i ≤ T_sh,max, T_sc ≤ T_mix at nodes 1..N, and the input bounds.
+//! T_sc ≤ T_sh,i ≤ T_sh,max, T_sc ≤ T_mix at nodes 1..N, and the input bounds. Limits on
+//! an output that is a state are variable bounds (no row), and T_sc ≤ T_sh,i is left out
+//! for a model that keeps it by construction (the learned model's bounded form): the same
+//! NLP with fewer KKT rows.
 
 use super::MpcSettings;
 use crate::model::{HvacModel, HvacOutputs};
@@ -13,6 +16,15 @@ use crate::transcription::{
 /// Joules per kWh.
 pub const J_PER_KWH: f64 = 3.6e6;
 
+/// Where a node's limits on one model output live.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputLimit {
+    /// Bounds of the variable that is the output (`HvacModel::output_state`).
+    Bound(Src),
+    /// A constraint row on the output.
+    Row(usize),
+}
+
 /// The MPC's NLP with handles to the data that change from sample to sample.
 pub struct MpcProblem {
     /// The transcribed NLP.
@@ -21,8 +33,8 @@ pub struct MpcProblem {
     pub n_zones: usize,
     /// Comfort rows (lower, upper) for node l = 1..N (index l−1), zone i.
     pub comfort_rows: Vec<Vec<(usize, usize)>>,
-    /// T_sc rows for node l = 1..N.
-    pub t_sc_rows: Vec<usize>,
+    /// The T_sc limits of node l = 1..N.
+    pub t_sc_limits: Vec<OutputLimit>,
     /// Slack variables (s⁻, s⁺) per node l = 1..N, zone i.
     pub slacks: Vec<Vec<(usize, usize)>>,
     /// Move-penalty terms of the first interval, whose offsets are −u_{k−1}.
@@ -55,7 +67,15 @@ impl MpcProblem {
         let energy_coef = settings.dt_s / J_PER_KWH;
         let inf = f64::INFINITY;
         let mut comfort_rows = Vec::new();
-        let mut t_sc_rows = Vec::new();
+        let mut t_sc_limits = Vec::new();
+        let node_state = |b: &OcpBuilder, l: usize, j: usize| {
+            let n_xc = b.dims().n_xc;
+            if j < n_xc {
+                b.xc_node(l)[j]
+            } else {
+                b.xd_node(l)[j - n_xc]
+            }
+        };
         let mut slacks = Vec::new();
         for l in 1..=settings.horizon {
             let s = b.add_variables(2 * n, 0.0, inf, Some((l, "slack")));
@@ -87,18 +107,35 @@ impl MpcProblem {
             let e = b.add_outputs(l);
             b.route_to_objective(e, out.p_c(), energy_coef);
             b.route_to_objective(e, out.p_h(), energy_coef);
-            let r_sc = b.add_row(&[], settings.t_sc_min_c, inf, Some((l, "t_sc", 0)));
-            b.route_to_row(e, HvacOutputs::T_SC, r_sc, 1.0);
-            t_sc_rows.push(r_sc);
+            // Limits on outputs that are states are bounds; the others are rows.
+            t_sc_limits.push(match model.output_state(HvacOutputs::T_SC) {
+                Some(j) => {
+                    let src = node_state(&b, l, j);
+                    b.set_bounds(src, settings.t_sc_min_c, inf);
+                    OutputLimit::Bound(src)
+                }
+                None => {
+                    let r = b.add_row(&[], settings.t_sc_min_c, inf, Some((l, "t_sc", 0)));
+                    b.route_to_row(e, HvacOutputs::T_SC, r, 1.0);
+                    OutputLimit::Row(r)
+                }
+            });
             let r_mix = b.add_row(&[], -inf, 0.0, Some((l, "t_mix", 0)));
             b.route_to_row(e, HvacOutputs::T_SC, r_mix, 1.0);
             b.route_to_row(e, HvacOutputs::T_MIX, r_mix, -1.0);
             for i in 0..n {
-                let r = b.add_row(&[], 0.0, inf, Some((l, "t_sh_lo", i)));
-                b.route_to_row(e, out.t_sh(i), r, 1.0);
-                b.route_to_row(e, HvacOutputs::T_SC, r, -1.0);
-                let r = b.add_row(&[], -inf, settings.t_sh_max_c, Some((l, "t_sh_hi", i)));
-                b.route_to_row(e, out.t_sh(i), r, 1.0);
+                if !model.reheat_at_least_cooling() {
+                    let r = b.add_row(&[], 0.0, inf, Some((l, "t_sh_lo", i)));
+                    b.route_to_row(e, out.t_sh(i), r, 1.0);
+                    b.route_to_row(e, HvacOutputs::T_SC, r, -1.0);
+                }
+                match model.output_state(out.t_sh(i)) {
+                    Some(j) => b.set_bounds(node_state(&b, l, j), -inf, settings.t_sh_max_c),
+                    None => {
+                        let r = b.add_row(&[], -inf, settings.t_sh_max_c, Some((l, "t_sh_hi", i)));
+                        b.route_to_row(e, out.t_sh(i), r, 1.0);
+                    }
+                }
             }
         }
         let r = settings.r_kwh_per_k2;
@@ -118,7 +155,7 @@ impl MpcProblem {
             nlp: b.build(),
             n_zones: n,
             comfort_rows,
-            t_sc_rows,
+            t_sc_limits,
             slacks,
             first_moves,
         })
@@ -148,8 +185,10 @@ impl MpcProblem {
             self.nlp.set_row_bounds(lo, band_c.0, inf);
             self.nlp.set_row_bounds(hi, -inf, band_c.1);
         }
-        self.nlp
-            .set_row_bounds(self.t_sc_rows[l - 1], t_sc_min_c, t_sc_upper_c);
+        match self.t_sc_limits[l - 1] {
+            OutputLimit::Bound(src) => self.nlp.set_bounds(src, t_sc_min_c, t_sc_upper_c),
+            OutputLimit::Row(r) => self.nlp.set_row_bounds(r, t_sc_min_c, t_sc_upper_c),
+        }
     }
 
     /// Sets the previous input u_{k−1} of the first move penalty.

@@ -85,8 +85,8 @@ impl MpcSettings {
     /// The defaults for the learned model (LBMPC): warm starts repaired by re-simulation,
     /// and MUMPS's permuting scaling (MC64) off, which on the instances of a closed-loop
     /// run leaves the iterations unchanged and cuts Ipopt's time per solve (README,
-    /// Benchmarks). Neither helps EXMPC. Not yet the experiment's LBMPC settings
-    /// (`LbmpcController::default_settings`): its closed-loop effect is unmeasured.
+    /// Benchmarks). Neither helps EXMPC. The experiment's LBMPC uses them
+    /// (`LbmpcController::default_settings`).
     pub fn learned() -> Self {
         let mut s = Self {
             warm_resimulate: true,

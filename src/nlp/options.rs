@@ -65,6 +65,28 @@ impl From<i32> for OptionValue {
     }
 }
 
+impl OptionValue {
+    /// Parses a command-line `NAME=VALUE`: the value is an integer if it reads as one, else
+    /// a number, else a string (so a real option needs a decimal point or an exponent,
+    /// `tol=1e-8`, `bound_push=1.0`). Ipopt checks the name and the type when the solve
+    /// starts; here only the shape is checked.
+    pub fn parse_assignment(s: &str) -> Result<(String, OptionValue), String> {
+        let (name, value) = s
+            .split_once('=')
+            .filter(|(n, v)| !n.trim().is_empty() && !v.trim().is_empty())
+            .ok_or_else(|| format!("`{s}` is not NAME=VALUE"))?;
+        let (name, value) = (name.trim(), value.trim());
+        let value = if let Ok(i) = value.parse::<i32>() {
+            OptionValue::Int(i)
+        } else if let Ok(x) = value.parse::<f64>() {
+            OptionValue::Num(x)
+        } else {
+            OptionValue::Str(value.to_string())
+        };
+        Ok((name.to_string(), value))
+    }
+}
+
 /// Barrier-parameter update strategy (`mu_strategy`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MuStrategy {
@@ -407,6 +429,24 @@ mod tests {
         );
         assert_eq!(o.get("linear_solver"), Some(&"mumps".into()));
         assert_eq!(o.get("max_iter"), Some(&OptionValue::Int(i32::MAX)));
+    }
+
+    #[test]
+    fn assignments_parse_by_kind_and_bad_shapes_are_named() {
+        let p = OptionValue::parse_assignment;
+        assert_eq!(
+            p("max_iter=40"),
+            Ok(("max_iter".into(), OptionValue::Int(40)))
+        );
+        assert_eq!(p(" tol = 1e-8"), Ok(("tol".into(), OptionValue::Num(1e-8))));
+        assert_eq!(
+            p("mu_strategy=adaptive"),
+            Ok(("mu_strategy".into(), OptionValue::Str("adaptive".into())))
+        );
+        for bad in ["tol", "=1", "tol=", ""] {
+            let e = p(bad).unwrap_err();
+            assert!(e.contains(&format!("`{bad}`")), "{e}");
+        }
     }
 
     #[test]

@@ -459,9 +459,15 @@ impl CollocationNlp {
         self.layout.params()
     }
 
-    /// Process-noise variables of interval k.
-    pub fn noise(&self, k: usize) -> &[usize] {
-        self.layout.noise(k)
+    /// Process-noise variables of interval k, one per discrete state.
+    pub fn discrete_noise(&self, k: usize) -> &[usize] {
+        self.layout.discrete_noise(k)
+    }
+
+    /// The process noise of interval k on state s as a linear expression (see
+    /// `Layout::noise_terms`).
+    pub fn noise_terms(&self, k: usize, s: usize) -> Vec<(Src, f64)> {
+        self.layout.noise_terms(k, s)
     }
 
     /// The value of a source at the point x.

@@ -199,7 +199,7 @@ impl OcpBuilder {
         }
         if spec.process_noise {
             for k in 0..k_n {
-                for i in 0..n_xc + n_xd {
+                for i in 0..n_xd {
                     let v = b.new_var(Some((k, "w", i)));
                     b.layout.w.push(v);
                 }
@@ -284,15 +284,18 @@ impl OcpBuilder {
                         .push(Element::new(RHS, z, k, Some(tau), targets));
                 }
             }
-            // Continuity: x_c,{k+1,0} − x_c,{k,S−1,d} − w = 0.
-            let last = self.points_per_sample() - 1;
-            for o in 0..n_xc {
-                let row = self.new_row(0.0, 0.0, Some((k, "cont", o)));
-                self.lin.push((row, self.xc_node(k + 1)[o], 1.0));
-                self.lin
-                    .push((row, Src::Var(self.xc_point_var(k, last, o)), -1.0));
-                if self.spec.process_noise {
-                    self.lin.push((row, Src::Var(self.noise(k)[o]), -1.0));
+            // Continuity: x_c,{k+1,0} − x_c,{k,S−1,d} = 0. With process noise there is no
+            // row: the jump x_c,{k+1,0} − x_c,{k,S−1,d} *is* the noise w_k, penalised through
+            // `noise_terms` (the same NLP with 2·n_xc fewer KKT rows per interval). Without
+            // noise the row stays: merging the node into the last point, the other way to
+            // drop it, made EXMPC's stiff plant NLP take 2-3× longer per solve.
+            if !self.spec.process_noise {
+                let last = self.points_per_sample() - 1;
+                for o in 0..n_xc {
+                    let row = self.new_row(0.0, 0.0, Some((k, "cont", o)));
+                    self.lin.push((row, self.xc_node(k + 1)[o], 1.0));
+                    self.lin
+                        .push((row, Src::Var(self.xc_point_var(k, last, o)), -1.0));
                 }
             }
             // Discrete maps: x_d,k+1 − F(x_c,k, x_d,k, u_k, p) − w = 0.
@@ -304,7 +307,7 @@ impl OcpBuilder {
                     self.lin.push((row, xd_k1[o], 1.0));
                     if self.spec.process_noise {
                         self.lin
-                            .push((row, Src::Var(self.noise(k)[n_xc + o]), -1.0));
+                            .push((row, Src::Var(self.discrete_noise(k)[o]), -1.0));
                     }
                 }
                 let mut z: Vec<Src> = self.xc_node(k).to_vec();
@@ -357,9 +360,15 @@ impl OcpBuilder {
         self.layout.params()
     }
 
-    /// Process-noise variables of interval k (continuous then discrete states).
-    pub fn noise(&self, k: usize) -> &[usize] {
-        self.layout.noise(k)
+    /// Process-noise variables of interval k, one per discrete state.
+    pub fn discrete_noise(&self, k: usize) -> &[usize] {
+        self.layout.discrete_noise(k)
+    }
+
+    /// The process noise of interval k on state s as a linear expression (the continuous
+    /// states' noise is the jump at node k+1; see `Layout::noise_terms`).
+    pub fn noise_terms(&self, k: usize, s: usize) -> Vec<(Src, f64)> {
+        self.layout.noise_terms(k, s)
     }
 
     /// Collocation points per sample interval, S·d.

@@ -20,7 +20,8 @@ pub struct Layout {
     pub(super) u: Vec<Src>,
     /// Parameters.
     pub(super) p: Vec<Src>,
-    /// Process noise of intervals 0..K (continuous then discrete states).
+    /// Process noise on the discrete states of intervals 0..K. The continuous states' noise
+    /// is not a variable: it is the jump x_c,k+1 − x_c,{k,S−1,d} (see `noise_terms`).
     pub(super) w: Vec<usize>,
 }
 
@@ -60,11 +61,28 @@ impl Layout {
         &self.p
     }
 
-    /// Process-noise variables of interval k (continuous then discrete states).
-    pub fn noise(&self, k: usize) -> &[usize] {
-        let d = self.dims();
-        let n = d.n_xc + d.n_xd;
+    /// Process-noise variables of interval k, one per discrete state.
+    pub fn discrete_noise(&self, k: usize) -> &[usize] {
+        let n = self.dims().n_xd;
         &self.w[k * n..(k + 1) * n]
+    }
+
+    /// The process noise w_k,s of interval k on state s (continuous states first, then
+    /// discrete) as a linear expression: for a continuous state the jump
+    /// x_c,{k+1} − x_c,{k,S−1,d} between the node and the interval's last point (so no
+    /// variable and no continuity row), for a discrete state its noise variable. Only for
+    /// transcriptions with process noise (`OcpSpec::process_noise`).
+    pub fn noise_terms(&self, k: usize, s: usize) -> Vec<(Src, f64)> {
+        let n_xc = self.dims().n_xc;
+        if s < n_xc {
+            let last = self.points_per_sample - 1;
+            vec![
+                (self.xc_node(k + 1)[s], 1.0),
+                (Src::Var(self.point_var(k, last, s)), -1.0),
+            ]
+        } else {
+            vec![(Src::Var(self.discrete_noise(k)[s - n_xc]), 1.0)]
+        }
     }
 
     /// Variable of continuous state o at collocation point q (0..S·d) of interval k.

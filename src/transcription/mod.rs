@@ -21,7 +21,7 @@ pub use assembly::{pseudo_huber, CollocationNlp};
 pub use builder::{ElementId, Freedom, OcpBuilder, OcpSpec, QuadId, TranscriptionError};
 pub use layout::Layout;
 pub use model::{CollocationModel, ModelDims, SharedMap};
-pub use simulate::{simulate, Trajectory};
+pub use simulate::{rk4_substeps, simulate, Trajectory};
 
 /// Where a local quantity comes from: an NLP variable, or a fixed value held as data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -15,6 +15,23 @@ pub struct Trajectory {
     pub points: Vec<Vec<Vec<f64>>>,
 }
 
+/// RK4 steps between consecutive `taus` (fractions of a sample of `dt_s`, from 0) so that
+/// no step is longer than `max_step_s`, and at least `min_substeps`. The step must not grow
+/// with the gaps between collocation points: at d = 1 (one gap of a whole sample) 4 steps of
+/// 75 s made RK4 diverge on an identified model that d = 4's ≤ 29 s steps integrate.
+pub fn rk4_substeps(taus: &[f64], dt_s: f64, max_step_s: f64, min_substeps: usize) -> usize {
+    let max_gap = taus
+        .iter()
+        .scan(0.0, |prev, &t| {
+            let gap = t - *prev;
+            *prev = t;
+            Some(gap)
+        })
+        .fold(0.0, f64::max);
+    let needed = (max_gap * dt_s / max_step_s).ceil();
+    (needed as usize).max(min_substeps).max(1)
+}
+
 /// Simulates K = `inputs.len()` intervals of length `dt_s` from (xc0, xd0).
 ///
 /// The discrete map gives x_d,k+1 first (it depends on node-k quantities only), then the
@@ -105,4 +122,36 @@ pub fn simulate(
         xd.push(xdk1);
     }
     Trajectory { xc, xd, points }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rk4_substeps;
+    use crate::collocation::Radau;
+
+    #[test]
+    fn substeps_cap_the_rk4_step_whatever_the_degree() {
+        let dt_s = 300.0;
+        for d in 1..=5 {
+            let taus = Radau::new(d).unwrap().tau[1..].to_vec();
+            let m = rk4_substeps(&taus, dt_s, 30.0, 4);
+            let longest = taus
+                .iter()
+                .scan(0.0, |p, &t| {
+                    let g = t - *p;
+                    *p = t;
+                    Some(g * dt_s / m as f64)
+                })
+                .fold(0.0, f64::max);
+            assert!(
+                longest <= 30.0 + 1e-9 && m >= 4,
+                "d = {d}: {m} steps of {longest} s"
+            );
+        }
+        // d = 1: one gap of a whole sample, 10 steps of 30 s (4 of 75 s diverged).
+        assert_eq!(rk4_substeps(&[1.0], dt_s, 30.0, 4), 10);
+        // d = 4 (the default) keeps its 4 steps: its longest gap is 114 s.
+        let taus = Radau::new(4).unwrap().tau[1..].to_vec();
+        assert_eq!(rk4_substeps(&taus, dt_s, 30.0, 4), 4);
+    }
 }

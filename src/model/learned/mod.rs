@@ -343,4 +343,20 @@ impl crate::model::HvacModel for LearnedModel {
     fn n_zones(&self) -> usize {
         self.spec.n_zones
     }
+
+    /// T_sc and T_sh,i are the discrete states x_d = (T_sc, T_sh,1..n), nodes states n..2n.
+    fn output_state(&self, o: usize) -> Option<usize> {
+        let n = self.spec.n_zones;
+        let out = crate::model::HvacOutputs { n };
+        if o == crate::model::HvacOutputs::T_SC {
+            Some(n)
+        } else {
+            (0..n).find(|&i| out.t_sh(i) == o).map(|i| n + 1 + i)
+        }
+    }
+
+    /// The bounded form's T_sh,i,k+1 = T_sc,k+1 + ΔT_h·σ(·) with σ > 0.
+    fn reheat_at_least_cooling(&self) -> bool {
+        self.spec.form == MapForm::Bounded
+    }
 }
