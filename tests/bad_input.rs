@@ -439,6 +439,12 @@ fn malformed_or_inconsistent_instances_are_named() {
             vec!["`settings.dt_s` = 0", "> 0"],
         ),
         (
+            "negative comfort back-off (found by fuzz_parsers)",
+            false,
+            set("/settings/comfort_backoff_k", json!(-1.0)),
+            vec!["`settings.comfort_backoff_k` = -1", ">= 0"],
+        ),
+        (
             "negative horizon",
             false,
             set("/settings/horizon", json!(-4)),

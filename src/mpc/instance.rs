@@ -406,6 +406,7 @@ impl MpcInstance {
         positive("settings.dt_s", st.dt_s)?;
         non_negative("settings.r_kwh_per_k2", st.r_kwh_per_k2)?;
         non_negative("settings.rho_kwh_per_k", st.rho_kwh_per_k)?;
+        non_negative("settings.comfort_backoff_k", st.comfort_backoff_k)?;
         interval("settings.t_cs_bounds_c", st.t_cs_bounds_c)?;
         interval("settings.t_zs_bounds_c", st.t_zs_bounds_c)?;
         finite("settings.t_sc_min_c", st.t_sc_min_c)?;
