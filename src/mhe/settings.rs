@@ -129,7 +129,9 @@ pub struct MheSettings {
     pub supply_bounds_c: (f64, f64),
     /// Start each full-window solve from the shifted previous solution.
     pub warm_start: bool,
-    /// Barrier parameter of warm starts.
+    /// Barrier parameter of warm starts. 1e-6 (was 1e-4): on the bench's identification run
+    /// warm iterations median / p95 9 / 14 against 10 / 20, and on one day of the real plant
+    /// the same 0.459 K with the longest solve 90 iterations instead of 144.
     pub warm_mu_init: f64,
     /// Wall-clock limit of one solve; a solve past it keeps the previous estimate.
     pub deadline: Option<Duration>,
@@ -168,7 +170,7 @@ impl Default for MheSettings {
             zone_bounds_c: (5.0, 45.0),
             supply_bounds_c: (0.0, 60.0),
             warm_start: true,
-            warm_mu_init: 1e-4,
+            warm_mu_init: 1e-6,
             deadline: None,
             // Acceptable at 1e-4 after 5 iterates: an early window from random parameters
             // can stall at a dual infeasibility of ~5e-5 (a usable estimate) and then wander
