@@ -344,7 +344,7 @@ impl crate::model::HvacModel for LearnedModel {
         self.spec.n_zones
     }
 
-    /// T_sc and T_sh,i are the discrete states x_d = (T_sc, T_sh,1..n), nodes states n..2n.
+    /// T_sc and T_sh,i are the discrete states x_d = (T_sc, T_sh,1..n): node states n..=2n.
     fn output_state(&self, o: usize) -> Option<usize> {
         let n = self.spec.n_zones;
         let out = crate::model::HvacOutputs { n };
