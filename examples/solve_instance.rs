@@ -83,6 +83,12 @@ fn main() -> ExitCode {
             for (name, value) in &args.options {
                 i.settings.ipopt.set(name, value.clone());
             }
+            // Checked against Ipopt's registry now, so that a bad name, type or value is
+            // bad input (exit 2), not a failed solve.
+            if let Err(e) = lbmpc::nlp::validate_options(&i.settings.ipopt) {
+                eprintln!("error: instance {}: Ipopt options: {e}", args.file);
+                return ExitCode::from(2);
+            }
             i
         }
         Err(e) => {

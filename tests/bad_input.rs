@@ -565,6 +565,28 @@ fn a_warm_start_that_does_not_fit_the_nlp_is_refused() {
 }
 
 #[test]
+fn solve_instance_refuses_ipopt_options_ipopt_or_the_solver_would_refuse() {
+    let dir = temp_dir("bad-input-option");
+    let path = write(&dir, "ok.json", instance_value(false).to_string());
+    for (option, needles) in [
+        ("no_such_option=1", vec!["Ipopt options", "no_such_option"]),
+        ("tol=abc", vec!["Ipopt options", "tol"]),
+        (
+            "warm_start_init_point=yes",
+            vec!["warm_start_init_point", "set by the solver"],
+        ),
+        ("tol", vec!["--option", "`tol` is not NAME=VALUE"]),
+    ] {
+        let run = run_example("solve_instance", &[s(&path), "--option", option]);
+        assert_refused(&format!("solve_instance --option {option}"), &run, &needles);
+    }
+    // A good option on top of the instance's solves (exit 0).
+    let run = run_example("solve_instance", &[s(&path), "--option", "max_iter=50"]);
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
 fn a_recorded_failed_solve_reads_back() {
     // serde_json writes a failed solve's NaN objective as null; the file must still read.
     let mut v = instance_value(false);
