@@ -49,12 +49,12 @@ struct Args {
     #[arg(long)]
     quick: bool,
     /// Extra Ipopt option for every MPC and MHE solve, NAME=VALUE (repeatable).
-    #[arg(long = "ipopt", value_name = "NAME=VALUE")]
-    ipopt: Vec<String>,
+    #[arg(long = "ipopt", value_name = "NAME=VALUE", value_parser = OptionValue::parse_assignment)]
+    ipopt: Vec<(String, OptionValue)>,
     /// Extra Ipopt option for the LBMPC MPC solves only, NAME=VALUE (repeatable), on top of
     /// `MpcSettings::learned()`'s (e.g. `mumps_permuting_scaling=1` to undo its choice).
-    #[arg(long = "lbmpc-ipopt", value_name = "NAME=VALUE")]
-    lbmpc_ipopt: Vec<String>,
+    #[arg(long = "lbmpc-ipopt", value_name = "NAME=VALUE", value_parser = OptionValue::parse_assignment)]
+    lbmpc_ipopt: Vec<(String, OptionValue)>,
     /// Start warm LBMPC solves from the shifted solution as it is (no re-simulation).
     #[arg(long)]
     no_warm_repair: bool,
@@ -205,12 +205,10 @@ fn growth_exponent(points: &[(f64, f64)]) -> f64 {
     sxy / sxx
 }
 
-/// The options with `NAME=VALUE` assignments on top (checked when the flags are parsed).
-fn with_extra(mut o: IpoptOptions, extra: &[String]) -> IpoptOptions {
-    for kv in extra {
-        if let Ok((name, value)) = OptionValue::parse_assignment(kv) {
-            o.set(&name, value);
-        }
+/// The options with the `NAME=VALUE` flags on top.
+fn with_extra(mut o: IpoptOptions, extra: &[(String, OptionValue)]) -> IpoptOptions {
+    for (name, value) in extra {
+        o.set(name, value.clone());
     }
     o
 }
@@ -708,14 +706,6 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
-    for (flag, kvs) in [
-        ("--ipopt", &args.ipopt),
-        ("--lbmpc-ipopt", &args.lbmpc_ipopt),
-    ] {
-        for kv in kvs {
-            OptionValue::parse_assignment(kv).map_err(|e| format!("{flag}: {e}"))?;
-        }
-    }
     for s in &args.only {
         if !["defaults", "lbmpc", "exmpc", "mhe", "scaling"].contains(&s.as_str()) {
             return Err(format!(

@@ -60,7 +60,7 @@ impl MheProblem {
         }
         let mut meas = Vec::with_capacity(intervals + 1);
         for l in 0..=intervals {
-            let x = node_states(&b, l);
+            let x = b.node_states(l);
             for &s in &x[n..] {
                 b.set_bounds(s, s_lo, s_hi);
             }
@@ -86,7 +86,7 @@ impl MheProblem {
                 );
             }
         }
-        let x0 = node_states(&b, 0);
+        let x0 = b.node_states(0);
         let arrival = x0
             .iter()
             .enumerate()
@@ -119,14 +119,6 @@ impl MheProblem {
 
     /// The 2n + 1 state sources of node l, x = [T_z (n), T_sc, T_sh (n)].
     pub fn node_states(&self, l: usize) -> Vec<Src> {
-        let mut x = self.nlp.xc_node(l).to_vec();
-        x.extend_from_slice(self.nlp.xd_node(l));
-        x
+        self.nlp.node_states(l)
     }
-}
-
-fn node_states(b: &OcpBuilder, l: usize) -> Vec<Src> {
-    let mut x = b.xc_node(l).to_vec();
-    x.extend_from_slice(b.xd_node(l));
-    x
 }

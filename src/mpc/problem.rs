@@ -68,14 +68,6 @@ impl MpcProblem {
         let inf = f64::INFINITY;
         let mut comfort_rows = Vec::new();
         let mut t_sc_limits = Vec::new();
-        let node_state = |b: &OcpBuilder, l: usize, j: usize| {
-            let n_xc = b.dims().n_xc;
-            if j < n_xc {
-                b.xc_node(l)[j]
-            } else {
-                b.xd_node(l)[j - n_xc]
-            }
-        };
         let mut slacks = Vec::new();
         for l in 1..=settings.horizon {
             let s = b.add_variables(2 * n, 0.0, inf, Some((l, "slack")));
@@ -110,7 +102,7 @@ impl MpcProblem {
             // Limits on outputs that are states are bounds; the others are rows.
             t_sc_limits.push(match model.output_state(HvacOutputs::T_SC) {
                 Some(j) => {
-                    let src = node_state(&b, l, j);
+                    let src = b.node_state(l, j);
                     b.set_bounds(src, settings.t_sc_min_c, inf);
                     OutputLimit::Bound(src)
                 }
@@ -130,7 +122,7 @@ impl MpcProblem {
                     b.route_to_row(e, HvacOutputs::T_SC, r, -1.0);
                 }
                 match model.output_state(out.t_sh(i)) {
-                    Some(j) => b.set_bounds(node_state(&b, l, j), -inf, settings.t_sh_max_c),
+                    Some(j) => b.set_bounds(b.node_state(l, j), -inf, settings.t_sh_max_c),
                     None => {
                         let r = b.add_row(&[], -inf, settings.t_sh_max_c, Some((l, "t_sh_hi", i)));
                         b.route_to_row(e, out.t_sh(i), r, 1.0);

@@ -350,6 +350,16 @@ impl OcpBuilder {
         self.layout.xd_node(k)
     }
 
+    /// State j of node k, x = (x_c, x_d).
+    pub fn node_state(&self, k: usize, j: usize) -> Src {
+        self.layout.node_state(k, j)
+    }
+
+    /// All states of node k, x = (x_c, x_d).
+    pub fn node_states(&self, k: usize) -> Vec<Src> {
+        self.layout.node_states(k)
+    }
+
     /// Inputs on interval k (0..K).
     pub fn input(&self, k: usize) -> &[Src] {
         self.layout.input(k)

@@ -50,6 +50,23 @@ impl Layout {
         &self.xd_node[k * n..(k + 1) * n]
     }
 
+    /// State j of node k in the node order x = (x_c, x_d).
+    pub fn node_state(&self, k: usize, j: usize) -> Src {
+        let n_xc = self.dims().n_xc;
+        if j < n_xc {
+            self.xc_node(k)[j]
+        } else {
+            self.xd_node(k)[j - n_xc]
+        }
+    }
+
+    /// All states of node k, x = (x_c, x_d).
+    pub fn node_states(&self, k: usize) -> Vec<Src> {
+        let mut x = self.xc_node(k).to_vec();
+        x.extend_from_slice(self.xd_node(k));
+        x
+    }
+
     /// Inputs on interval k (0..K).
     pub fn input(&self, k: usize) -> &[Src] {
         let n = self.dims().n_u;
