@@ -52,7 +52,7 @@ struct Args {
     #[arg(long = "ipopt", value_name = "NAME=VALUE", value_parser = OptionValue::parse_assignment)]
     ipopt: Vec<(String, OptionValue)>,
     /// Extra Ipopt option for the LBMPC MPC solves only, NAME=VALUE (repeatable), on top of
-    /// `MpcSettings::learned()`'s (e.g. `mumps_permuting_scaling=1` to undo its choice).
+    /// `MpcSettings::learned()`'s (e.g. `mumps_scaling=77` to undo the defaults' choice).
     #[arg(long = "lbmpc-ipopt", value_name = "NAME=VALUE", value_parser = OptionValue::parse_assignment)]
     lbmpc_ipopt: Vec<(String, OptionValue)>,
     /// Start warm LBMPC solves from the shifted solution as it is (no re-simulation).
@@ -385,12 +385,16 @@ fn read_adjusted(
 ) -> Result<Vec<MpcInstance>, Box<dyn std::error::Error>> {
     let mut v = read_instances(&args.instances, prefix)?;
     for i in &mut v {
-        if prefix == "lbmpc-" {
-            // The experiment's LBMPC settings (`MpcSettings::learned()`: its Ipopt options,
-            // warm starts repaired), also on instances of runs from before they were.
-            for (name, value) in MpcSettings::learned().ipopt.entries() {
-                i.settings.ipopt.set(name, value.clone());
-            }
+        // The experiment's current settings (`MpcSettings::learned()` for LBMPC, the
+        // defaults for EXMPC: their Ipopt options; LBMPC's warm starts repaired), also on
+        // instances of runs from before they were.
+        let current = if prefix == "lbmpc-" {
+            MpcSettings::learned()
+        } else {
+            MpcSettings::default()
+        };
+        for (name, value) in current.ipopt.entries() {
+            i.settings.ipopt.set(name, value.clone());
         }
         i.settings.ipopt = with_extra(i.settings.ipopt.clone(), &args.ipopt);
         if prefix == "lbmpc-" {
@@ -570,10 +574,7 @@ fn scaling(
     } else {
         &args.zones
     };
-    // With MC64 scaling (`mumps_permuting_scaling` 6) a 20-zone solve runs into the 60 s
-    // deadline; the zone scaling uses what `MpcSettings::learned()` sets.
-    let mut zone_settings = inst.settings.clone();
-    zone_settings.ipopt = zone_settings.ipopt.with("mumps_permuting_scaling", 0);
+    let zone_settings = inst.settings.clone();
     let mut rows = Vec::new();
     let mut pts = Vec::new();
     let mut n20 = None;

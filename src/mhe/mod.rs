@@ -343,7 +343,7 @@ impl MovingHorizonEstimator {
             && self.warm.is_some()
             && self.prev_nodes.len() == intervals + 1;
         let problem = self.problems.get_mut(&intervals).expect("inserted above");
-        let mut options = self.settings.ipopt.clone();
+        let mut options = self.settings.solve_options(warm);
         if let Some(m) = max_iter {
             options = options.max_iter(m);
         }
@@ -359,9 +359,6 @@ impl MovingHorizonEstimator {
             for &i in nlp.discrete_noise(intervals - 1) {
                 x[i] = 0.0;
             }
-            let mut ws = *options.warm_start();
-            ws.mu_init = Some(self.settings.warm_mu_init);
-            options = options.warm_start_options(ws);
             StartPoint::Warm(WarmStart {
                 x,
                 lambda: nlp.shift_rows(&w.lambda),

@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 
 use super::defences::MheDefences;
 use crate::model::learned::ParamGroup;
-use crate::nlp::IpoptOptions;
+use crate::nlp::{IpoptOptions, OptionValue};
 
 /// One value per state group: zone temperatures, cooling supply T_sc, reheat supplies T_sh.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -137,6 +137,13 @@ pub struct MheSettings {
     pub deadline: Option<Duration>,
     /// Ipopt options for every solve.
     pub ipopt: IpoptOptions,
+    /// Ipopt options set on top of `ipopt` for cold solves only (the filling windows, the
+    /// first full one, re-solves after a rejected warm start). Default: MUMPS scaling off
+    /// (`mumps_scaling` 0), which on the bench's identification run cut the cold solves
+    /// from 333-343 to 79-85 ms median (12 iterations either way) while it made the warm
+    /// ones slower (66 -> 72-80 ms), so warm solves keep Ipopt's MUMPS defaults.
+    #[serde(default = "default_cold_ipopt")]
+    pub cold_ipopt: Vec<(String, OptionValue)>,
     /// Outlier, stuck-sensor and parameter-update defences (issue 9, `defences.rs`).
     #[serde(default)]
     pub defences: MheDefences,
@@ -180,9 +187,14 @@ impl Default for MheSettings {
                 .acceptable_tol(1e-4)
                 .acceptable_iter(5)
                 .max_iter(300),
+            cold_ipopt: default_cold_ipopt(),
             defences: MheDefences::default(),
         }
     }
+}
+
+fn default_cold_ipopt() -> Vec<(String, OptionValue)> {
+    vec![("mumps_scaling".to_string(), OptionValue::Int(0))]
 }
 
 /// A setting that cannot work.
@@ -265,10 +277,31 @@ impl MheSettings {
         self.ipopt = options;
         self
     }
+    /// Replaces the options set on top of `ipopt` for cold solves.
+    pub fn cold_ipopt(mut self, options: Vec<(String, OptionValue)>) -> Self {
+        self.cold_ipopt = options;
+        self
+    }
     /// Replaces the defences.
     pub fn defences(mut self, defences: MheDefences) -> Self {
         self.defences = defences;
         self
+    }
+
+    /// The Ipopt options of one solve: `ipopt`, with `warm_mu_init` for a warm start and
+    /// `cold_ipopt` on top for a cold one.
+    pub fn solve_options(&self, warm: bool) -> IpoptOptions {
+        let mut options = self.ipopt.clone();
+        if warm {
+            let mut ws = *options.warm_start();
+            ws.mu_init = Some(self.warm_mu_init);
+            options = options.warm_start_options(ws);
+        } else {
+            for (name, value) in &self.cold_ipopt {
+                options.set(name, value.clone());
+            }
+        }
+        options
     }
 
     /// Checks every number (the transcription checks M ≥ 1 and the degree again).
@@ -332,5 +365,27 @@ impl MheSettings {
             return bad(field, value, reason);
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cold_options_only_on_cold_solves() {
+        let s = MheSettings::default();
+        let cold = s.solve_options(false);
+        let warm = s.solve_options(true);
+        assert_eq!(cold.get("mumps_scaling"), Some(&OptionValue::Int(0)));
+        assert_eq!(warm.get("mumps_scaling"), None);
+        assert_eq!(warm.warm_start().mu_init, Some(1e-6));
+        assert_eq!(cold.warm_start().mu_init, s.ipopt.warm_start().mu_init);
+        // The rest of `ipopt` is in both.
+        for o in [&cold, &warm] {
+            assert_eq!(o.get("acceptable_iter"), Some(&OptionValue::Int(5)));
+        }
+        let none = MheSettings::builder().cold_ipopt(Vec::new());
+        assert_eq!(none.solve_options(false).get("mumps_scaling"), None);
     }
 }

@@ -70,7 +70,16 @@ impl Default for MpcSettings {
             warm_start: true,
             warm_resimulate: false,
             deadline: Some(Duration::from_secs(60)),
-            ipopt: IpoptOptions::new().tol(1e-6).max_iter(500),
+            // MUMPS: MC64 matching (which also builds the 2×2-pivot compressed ordering of
+            // these KKT systems) without its scaling. On a closed-loop run's instances (README,
+            // Benchmarks) the iterations are unchanged and the time per solve falls: LBMPC
+            // warm 82 -> 70 ms, cold 148 -> 112 ms; EXMPC warm 237 -> 207 ms, cold 2.24 ->
+            // 1.52 s, against Ipopt's defaults (7, 77) or LBMPC's former (0, 77).
+            ipopt: IpoptOptions::new()
+                .tol(1e-6)
+                .max_iter(500)
+                .with("mumps_permuting_scaling", 5)
+                .with("mumps_scaling", 0),
         }
     }
 }
@@ -82,18 +91,14 @@ impl MpcSettings {
     /// (1590.2 → 1642.9 kWh); see the README.
     pub const LEARNED_COMFORT_BACKOFF_K: f64 = 0.4;
 
-    /// The defaults for the learned model (LBMPC): warm starts repaired by re-simulation,
-    /// and MUMPS's permuting scaling (MC64) off, which on the instances of a closed-loop
-    /// run leaves the iterations unchanged and cuts Ipopt's time per solve (README,
-    /// Benchmarks). Neither helps EXMPC. The experiment's LBMPC uses them
+    /// The defaults for the learned model (LBMPC): warm starts repaired by re-simulation
+    /// (it does not help EXMPC). The experiment's LBMPC uses them
     /// (`LbmpcController::default_settings`).
     pub fn learned() -> Self {
-        let mut s = Self {
+        Self {
             warm_resimulate: true,
             ..Self::default()
-        };
-        s.ipopt = s.ipopt.with("mumps_permuting_scaling", 0);
-        s
+        }
     }
 
     /// Starts from the defaults.
