@@ -118,6 +118,12 @@ pub struct CollocationNlp {
     quad_hess: Vec<(usize, usize, f64)>,
     // Work buffers.
     z_all: Vec<f64>,
+    /// (z_all index, variable) of every variable source in the elements' inputs: a new x
+    /// rewrites only these (the MPC's parameters, fixed, are most of z).
+    z_vars: Vec<(usize, usize)>,
+    /// (z_all index, fixed index) of every fixed source, rewritten when a value changes.
+    z_fixed: Vec<(usize, usize)>,
+    fixed_stale: bool,
     y_all: Vec<f64>,
     jac_all: Vec<f64>,
     hess_buf: Vec<f64>,
@@ -179,6 +185,7 @@ impl CollocationNlp {
         let mut elem_jac = Vec::new();
         let mut elem_grad = Vec::new();
         let mut elem_hess = Vec::new();
+        let (mut z_vars, mut z_fixed) = (Vec::new(), Vec::new());
         let mut max_hess = 0;
         let mut max_out = 0;
         let mut max_data = 0;
@@ -208,6 +215,12 @@ impl CollocationNlp {
                     let factor = if a != c && i == j { 2.0 } else { 1.0 };
                     let s = slot(&mut hess_slot, &mut hess, i.max(j), i.min(j));
                     elem_hess.push((q, s, factor));
+                }
+            }
+            for (i, &src) in e.z.iter().enumerate() {
+                match src {
+                    Src::Var(v) => z_vars.push((nz + i, v)),
+                    Src::Fixed(j) => z_fixed.push((nz + i, j)),
                 }
             }
             slices.push(Slices {
@@ -269,6 +282,9 @@ impl CollocationNlp {
             elem_hess,
             quad_hess,
             z_all: vec![0.0; nz],
+            z_vars,
+            z_fixed,
+            fixed_stale: true,
             y_all: vec![0.0; ny],
             jac_all: vec![0.0; nj],
             hess_buf: vec![0.0; max_hess],
@@ -329,6 +345,7 @@ impl CollocationNlp {
         match src {
             Src::Fixed(j) => {
                 self.fixed[j] = value;
+                self.fixed_stale = true;
                 self.have_x = false;
             }
             Src::Var(v) => self.x0[v] = value,
@@ -509,13 +526,14 @@ impl CollocationNlp {
 
     fn gather(&mut self, x: &[f64], new_x: bool) {
         if new_x || !self.have_x {
-            for (e, s) in self.elements.iter().zip(&self.slices) {
-                for (dst, &src) in self.z_all[s.z..s.z + e.z.len()].iter_mut().zip(&e.z) {
-                    *dst = match src {
-                        Src::Var(v) => x[v],
-                        Src::Fixed(j) => self.fixed[j],
-                    };
+            if self.fixed_stale {
+                for &(i, j) in &self.z_fixed {
+                    self.z_all[i] = self.fixed[j];
                 }
+                self.fixed_stale = false;
+            }
+            for &(i, v) in &self.z_vars {
+                self.z_all[i] = x[v];
             }
             self.have_x = true;
             self.y_valid = false;
