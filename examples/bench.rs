@@ -365,7 +365,7 @@ fn mpc_model_loop(
             &f.disturbances[..2],
             settings.dt_s,
             &taus,
-            rk4_substeps(&taus, settings.dt_s, 30.0, 4),
+            rk4_substeps(&taus, settings.dt_s, lbmpc::mpc::GUESS_MAX_STEP_S, 4),
         );
         xc = traj.xc[1].clone();
         xd = traj.xd[1].clone();

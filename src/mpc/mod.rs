@@ -20,8 +20,9 @@ use crate::model::HvacModel;
 use crate::nlp::{self, SolveControl, SolveStats, SolveStatus, StartPoint, WarmStart};
 use crate::transcription::{rk4_substeps, simulate, TranscriptionError};
 
-/// Longest RK4 step of the simulated starting points (cold guess, warm-start repair), s.
-const GUESS_MAX_STEP_S: f64 = 30.0;
+/// Longest RK4 step of the simulated starting points (cold guess, warm-start repair), s;
+/// also the step of a plant loop that simulates the model the way the MPC guesses.
+pub const GUESS_MAX_STEP_S: f64 = 30.0;
 
 /// What the MPC knows about the next N samples.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
