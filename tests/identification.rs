@@ -71,6 +71,7 @@ fn residual_stats_average_over_starts_and_skip_failed_ones() {
     assert_eq!((rmse.starts, rmse.diverged_starts), (0, 1));
     assert!(rmse.mean.is_nan() && rmse.zones.is_nan() && rmse.by_horizon[0].is_nan());
     assert!(out[0].mean[0].is_nan());
+    assert!(out.iter().all(|o| o.std.iter().all(|v| v.is_nan())));
 }
 
 /// Mean of the 4-hour RMSEs of the starts in `range`.

@@ -8,7 +8,7 @@ use plotters::prelude::*;
 
 use super::plot::{self, TimeAxis, CAPTION_PX, FONT, LABEL_PX};
 use super::{CsvTable, FigureError};
-use crate::identification::IdentificationReport;
+use crate::identification::{IdentificationReport, OutputResiduals};
 
 /// Hours of the trace shown (the end of the identification phase).
 const TRACE_HOURS: f64 = 24.0;
@@ -164,7 +164,16 @@ pub fn estimation_svg(
                 )
                 .map_err(draw)?;
             }
-            if !outputs.is_empty() {
+            if let Some(note) = missing_residuals(&outputs) {
+                // An empty panel without a word reads as a drawing bug.
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        note,
+                        (0.04 * x1, 0.5 * (y0 + y1)),
+                        (FONT, LABEL_PX).into_font(),
+                    )))
+                    .map_err(draw)?;
+            } else {
                 plot::legend(&mut chart, SeriesLabelPosition::UpperLeft).map_err(draw)?;
             }
         }
@@ -173,6 +182,48 @@ pub fn estimation_svg(
     Ok(svg)
 }
 
+/// Why a residual panel has nothing to draw, if it has nothing: no such outputs in the
+/// report, or no finite residual (every prediction from every start diverged, as the
+/// `paper` form's can from random parameters).
+fn missing_residuals(outputs: &[&OutputResiduals]) -> Option<&'static str> {
+    if outputs.is_empty() {
+        Some("no residuals in the report")
+    } else if outputs
+        .iter()
+        .all(|r| r.mean.iter().chain(&r.std).all(|v| !v.is_finite()))
+    {
+        Some("no finite residual: every prediction diverged")
+    } else {
+        None
+    }
+}
+
 fn draw(e: impl std::fmt::Display) -> FigureError {
     FigureError::draw(Path::new("estimation.png"), e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn residuals(mean: Vec<f64>, std: Vec<f64>) -> OutputResiduals {
+        OutputResiduals {
+            name: "T_sc".into(),
+            mean,
+            std,
+        }
+    }
+
+    #[test]
+    fn an_empty_residual_panel_says_why() {
+        assert_eq!(missing_residuals(&[]), Some("no residuals in the report"));
+        let diverged = residuals(vec![f64::NAN; 3], vec![f64::NAN; 3]);
+        assert_eq!(
+            missing_residuals(&[&diverged]),
+            Some("no finite residual: every prediction diverged")
+        );
+        // One finite value anywhere is something to draw.
+        let partial = residuals(vec![f64::NAN, 0.2, f64::NAN], vec![f64::NAN; 3]);
+        assert_eq!(missing_residuals(&[&diverged, &partial]), None);
+    }
 }

@@ -218,8 +218,17 @@ pub fn residual_stats(
                 format!("T_sh[{}]", s - n_zones - 1)
             };
             let mean: Vec<f64> = (0..horizon).map(|h| sum[h][s] / count).collect();
+            // Rounding can leave a tiny negative variance; NaN (no usable start) stays
+            // NaN, which `f64::max(0.0)` would turn into a perfect-looking 0.
             let std = (0..horizon)
-                .map(|h| (sum_sq[h][s] / count - mean[h] * mean[h]).max(0.0).sqrt())
+                .map(|h| {
+                    let var = sum_sq[h][s] / count - mean[h] * mean[h];
+                    if var < 0.0 {
+                        0.0
+                    } else {
+                        var.sqrt()
+                    }
+                })
                 .collect();
             OutputResiduals { name, mean, std }
         })
