@@ -6,21 +6,26 @@
 //!     [--out report.json] [--records records.json]
 //!     [--px 10] [--pw-zone 30] [--pw-sc 200] [--pw-sh 4] [--pp-c 1] [--pp-u 100]
 //!     [--pp-a 1] [--pp-nn 100] [--horizon 24] [--threshold 0.75]
+//!     [--offline-start LOG.csv [--offline-passes 2]]
 //!
 //! Prints the convergence step, the 4-hour prediction RMSE of zones, T_sc and T_sh after
 //! convergence (or over the last 12 h), and the MHE solve statistics; `--out` writes the
 //! report as JSON. `--learned-plant` replaces the plant by the learned model with the
-//! reference parameters (an identifiability check).
+//! reference parameters (an identifiability check). `--offline-start` fits the model to a
+//! CSV of historical BMS samples first (a trajectory or identification CSV of an earlier
+//! run; `identification::history`) and starts the MHE from the fitted parameters instead of
+//! the random ones.
 //!
 //! Exit codes: 0 success, 1 the run failed, 2 bad input (flags, values, the weather file).
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use lbmpc::building::Building;
 use lbmpc::excitation::Multisine;
 use lbmpc::identification::{
-    reference_params, run_identification, warm_up, BuildingPlant, IdentificationConfig,
-    IdentificationPlant, LearnedPlant, Site,
+    offline_fit, reference_params, run_identification, warm_up, BmsLog, BuildingPlant,
+    IdentificationConfig, IdentificationPlant, LearnedPlant, Site,
 };
 use lbmpc::mhe::{MheSettings, MovingHorizonEstimator};
 use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
@@ -42,6 +47,8 @@ struct Args {
     records: Option<String>,
     settings: MheSettings,
     threshold: f64,
+    offline_start: Option<PathBuf>,
+    offline_passes: usize,
 }
 
 fn parse() -> Result<Args, String> {
@@ -60,6 +67,8 @@ fn parse() -> Result<Args, String> {
         records: None,
         settings: MheSettings::default(),
         threshold: 0.75,
+        offline_start: None,
+        offline_passes: 2,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -107,6 +116,8 @@ fn parse() -> Result<Args, String> {
             "--out" => a.out = Some(value),
             "--records" => a.records = Some(value),
             "--threshold" => a.threshold = num(&value)?,
+            "--offline-start" => a.offline_start = Some(PathBuf::from(value)),
+            "--offline-passes" => a.offline_passes = int(&value)? as usize,
             "--horizon" => s.horizon = int(&value)? as usize,
             "--px" => s.px = lbmpc::mhe::StateWeights::uniform(num(&value)?),
             "--pw-zone" => s.pw.zone = num(&value)?,
@@ -145,6 +156,13 @@ fn parse() -> Result<Args, String> {
         false,
     )?;
     range("--horizon", a.settings.horizon as f64, 1.0, 10_000.0, false)?;
+    range(
+        "--offline-passes",
+        a.offline_passes as f64,
+        1.0,
+        20.0,
+        false,
+    )?;
     a.settings
         .validate()
         .map_err(|e| format!("MHE settings: {e}"))?;
@@ -158,10 +176,12 @@ const HELP: &str = "usage: identify [--form bounded|zone-aware|paper] [--days D]
 [--plant-seed S] [--excitation-seed S] [--weather FILE.epw] [--start MM-DD] [--warmup-hours H] \
 [--missing F] [--learned-plant] [--out FILE] [--records FILE] [--px W] [--pw-zone W] \
 [--pw-sc W] [--pw-sh W] [--pp-c W] [--pp-u W] [--pp-a W] [--pp-nn W] [--horizon N] \
-[--threshold K]";
+[--threshold K] [--offline-start LOG.csv] [--offline-passes N]";
 
-fn run(a: Args, weather: Weather) -> Result<(), Box<dyn std::error::Error>> {
+fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std::error::Error>> {
     let building = Building::office5();
+    // The learned model's disturbances at any time, for the offline fit's replays.
+    let site = Site::new(&building, weather.clone());
     let model = LearnedModel::new(LearnedModelSpec::from_building(&building, a.form))?;
     let dt_s = a.settings.dt_s;
     let t_start = Calendar::t_s_of_date(a.start.0, a.start.1).ok_or("bad --start date")?;
@@ -207,7 +227,22 @@ fn run(a: Args, weather: Weather) -> Result<(), Box<dyn std::error::Error>> {
         Box::new(BuildingPlant::new(&building, weather, config, t0, 23.0)?)
     };
     warm_up(plant.as_mut(), &excitation, warm_samples)?;
-    let p0 = model.random_params(a.seed);
+    let mut p0 = model.random_params(a.seed);
+    if let Some(log) = &log {
+        let d = |t_s: f64| site.model_disturbance(t_s);
+        let fit = offline_fit(&model, &a.settings, &p0, log, &d, a.offline_passes)?;
+        let last = fit.passes.last().map_or(f64::NAN, |p| p.replay_rmse_k);
+        println!(
+            "offline start: {} samples of {}, {} passes, 4-hour replay RMSE {:.3} K -> {:.3} K, {:.1} s",
+            fit.samples,
+            fit.log.display(),
+            fit.passes.len(),
+            fit.initial_replay_rmse_k,
+            last,
+            fit.wall_s
+        );
+        p0.clone_from(&fit.params);
+    }
     let mut mhe = MovingHorizonEstimator::new(model, a.settings.clone(), p0)?;
     let config = IdentificationConfig {
         samples: (a.days * 86_400.0 / dt_s).round() as usize,
@@ -286,7 +321,25 @@ fn main() -> ExitCode {
         },
         None => Weather::embedded_june_miami(),
     };
-    match run(args, weather) {
+    // So is the offline-start log (its file, line and column are named).
+    let log = match &args.offline_start {
+        Some(path) => {
+            let zones: Vec<String> = Building::office5()
+                .zones
+                .iter()
+                .map(|z| z.name.clone())
+                .collect();
+            match BmsLog::read(path, &zones, args.settings.dt_s) {
+                Ok(l) => Some(l),
+                Err(e) => {
+                    eprintln!("identify: {e}");
+                    return ExitCode::from(2);
+                }
+            }
+        }
+        None => None,
+    };
+    match run(args, weather, log) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("identify: {e}");

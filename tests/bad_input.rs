@@ -116,6 +116,26 @@ fn examples_refuse_weather(path: &Path, needles: &[&str]) {
 }
 
 #[test]
+fn identify_names_what_is_wrong_in_an_offline_start_log() {
+    let dir = temp_dir("bad-input-bms-log");
+    let cases = [
+        (
+            "t_s,t_zone_meas_c_north\n0,21\n",
+            vec!["no column `t_zone_meas_c_east`"],
+        ),
+        ("", vec!["no column `t_s`"]),
+    ];
+    for (text, needles) in cases {
+        let path = write(&dir, "bms.csv", text);
+        let run = run_example("identify", &["--offline-start", path.to_str().unwrap()]);
+        let mut needles = needles;
+        needles.push("bms.csv");
+        assert_refused("identify --offline-start", &run, &needles);
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
 fn malformed_weather_files_are_named_by_line_and_field() {
     let dir = temp_dir("bad-input-epw");
     let miami = miami_text();
@@ -649,6 +669,16 @@ fn unknown_options_and_bad_values_exit_with_2() {
         ("identify", &["--pw-zone", "-1"], &["MHE settings", "pw"]),
         ("identify", &["--days"], &["--days needs a value"]),
         ("identify", &["extra"], &["unexpected argument `extra`"]),
+        (
+            "identify",
+            &["--offline-start", "/nonexistent/bms.csv"],
+            &["/nonexistent/bms.csv", "No such file"],
+        ),
+        (
+            "identify",
+            &["--offline-passes", "0"],
+            &["--offline-passes 0", "must lie in [1, 20]"],
+        ),
         ("solve_instance", &["--foo"], &["unknown option `--foo`"]),
         ("solve_instance", &[], &["missing the instance file"]),
         (
