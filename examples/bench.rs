@@ -27,7 +27,7 @@ use lbmpc::identification::{reference_params, warm_up, BuildingPlant, Identifica
 use lbmpc::mhe::{MheSettings, MovingHorizonEstimator};
 use lbmpc::model::{HvacModel, LearnedModel, LearnedModelSpec, MapForm};
 use lbmpc::mpc::{EconomicMpc, ModelKind, MpcInput, MpcInstance, MpcSettings, MpcStep};
-use lbmpc::nlp::{IpoptOptions, OptionValue, SolveStats};
+use lbmpc::nlp::{OptionValue, SolveStats};
 use lbmpc::plant::SimulatorConfig;
 use lbmpc::transcription::{rk4_substeps, simulate};
 use lbmpc::weather::{Calendar, Weather};
@@ -203,14 +203,6 @@ fn growth_exponent(points: &[(f64, f64)]) -> f64 {
     let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
     sxy / sxx
-}
-
-/// The options with the `NAME=VALUE` flags on top.
-fn with_extra(mut o: IpoptOptions, extra: &[(String, OptionValue)]) -> IpoptOptions {
-    for (name, value) in extra {
-        o.set(name, value.clone());
-    }
-    o
 }
 
 fn read_instances(
@@ -393,12 +385,10 @@ fn read_adjusted(
         } else {
             MpcSettings::default()
         };
-        for (name, value) in current.ipopt.entries() {
-            i.settings.ipopt.set(name, value.clone());
-        }
-        i.settings.ipopt = with_extra(i.settings.ipopt.clone(), &args.ipopt);
+        i.settings.ipopt.set_all(current.ipopt.entries());
+        i.settings.ipopt.set_all(&args.ipopt);
         if prefix == "lbmpc-" {
-            i.settings.ipopt = with_extra(i.settings.ipopt.clone(), &args.lbmpc_ipopt);
+            i.settings.ipopt.set_all(&args.lbmpc_ipopt);
         }
         i.settings.warm_resimulate = prefix == "lbmpc-" && !args.no_warm_repair;
     }
@@ -406,12 +396,12 @@ fn read_adjusted(
 }
 
 fn mhe_settings(args: &Args, horizon: usize) -> MheSettings {
-    let d = MheSettings::default();
-    MheSettings {
+    let mut s = MheSettings {
         horizon,
-        ipopt: with_extra(d.ipopt.clone(), &args.ipopt),
-        ..d
-    }
+        ..MheSettings::default()
+    };
+    s.ipopt.set_all(&args.ipopt);
+    s
 }
 
 fn wants(args: &Args, section: &str) -> bool {

@@ -80,9 +80,7 @@ fn main() -> ExitCode {
     };
     let inst = match MpcInstance::read(&args.file) {
         Ok(mut i) => {
-            for (name, value) in &args.options {
-                i.settings.ipopt.set(name, value.clone());
-            }
+            i.settings.ipopt.set_all(&args.options);
             // Checked against Ipopt's registry now, so that a bad name, type or value is
             // bad input (exit 2), not a failed solve.
             if let Err(e) = lbmpc::nlp::validate_options(&i.settings.ipopt) {

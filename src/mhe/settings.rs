@@ -297,9 +297,7 @@ impl MheSettings {
             ws.mu_init = Some(self.warm_mu_init);
             options = options.warm_start_options(ws);
         } else {
-            for (name, value) in &self.cold_ipopt {
-                options.set(name, value.clone());
-            }
+            options.set_all(&self.cold_ipopt);
         }
         options
     }

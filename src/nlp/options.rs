@@ -233,6 +233,15 @@ impl IpoptOptions {
         self
     }
 
+    /// Sets (or replaces) each of `entries` in order, as [`set`](Self::set) would: options
+    /// from the command line or another option set, on top of these.
+    pub fn set_all(&mut self, entries: &[(String, OptionValue)]) -> &mut Self {
+        for (name, value) in entries {
+            self.set(name, value.clone());
+        }
+        self
+    }
+
     /// Builder form of [`set`](Self::set): any Ipopt option by name.
     pub fn with(mut self, name: &str, value: impl Into<OptionValue>) -> Self {
         self.set(name, value);
@@ -429,6 +438,21 @@ mod tests {
         );
         assert_eq!(o.get("linear_solver"), Some(&"mumps".into()));
         assert_eq!(o.get("max_iter"), Some(&OptionValue::Int(i32::MAX)));
+    }
+
+    #[test]
+    fn set_all_replaces_and_appends_in_order() {
+        let mut o = IpoptOptions::new().with("tol", 1e-6);
+        let extra = vec![
+            ("tol".to_string(), OptionValue::Num(1e-8)),
+            ("mumps_scaling".to_string(), OptionValue::Int(0)),
+            ("mumps_scaling".to_string(), OptionValue::Int(77)),
+        ];
+        o.set_all(&extra);
+        assert_eq!(o.get("tol"), Some(&OptionValue::Num(1e-8)));
+        assert_eq!(o.get("mumps_scaling"), Some(&OptionValue::Int(77)));
+        let names: Vec<&str> = o.entries().iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names.iter().filter(|&&n| n == "tol").count(), 1);
     }
 
     #[test]
