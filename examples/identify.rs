@@ -1,4 +1,4 @@
-//! Identification from random parameters under multisine excitation (DESIGN.md §10).
+//! Identification from random parameters under multisine excitation (docs/design.md §10).
 //!
 //! cargo run --release --example identify -- [--form bounded|zone-aware|paper] [--days 2]
 //!     [--seed 1] [--plant-seed 7] [--excitation-seed 11] [--weather FILE.epw]
@@ -15,6 +15,9 @@
 //! CSV of historical BMS samples first (a trajectory or identification CSV of an earlier
 //! run; `identification::history`) and starts the MHE from the fitted parameters instead of
 //! the random ones.
+//!
+//! `--weather` defaults to the embedded typical June, Miami; the repository carries the
+//! Miami and Tampa TMY3 files in `data/weather/`.
 //!
 //! Exit codes: 0 success, 1 the run failed, 2 bad input (flags, values, the weather file).
 

@@ -1,4 +1,4 @@
-//! The paper's comparison (DESIGN.md §10): a pre-control phase up to the control start,
+//! The paper's comparison (docs/design.md §10): a pre-control phase up to the control start,
 //! then each controller over the control period from the same plant state and noise.
 //! Prints a KPI table and writes `summary.json` and `<controller>.csv` into `--out`.
 //!
@@ -11,6 +11,9 @@
 //! With `--jobs N` (default: the number of cores) the controllers run in N worker
 //! processes of this program, each replaying the same seeded pre-control phase; their
 //! reports and CSVs are merged into `--out`.
+//!
+//! `--weather` takes any EnergyPlus file; the repository carries the Miami and Tampa TMY3
+//! files in `data/weather/` (e.g. `--weather data/weather/USA_FL_Miami.Intl.AP.722020_TMY3.epw`).
 //!
 //! Fault injection (issue 9; every controller's control period, seeded by `--seed`, so
 //! worker processes inject the same faults): `--faults moderate` switches every fault on
@@ -39,13 +42,14 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use clap::Parser;
 use lbmpc::experiment::{
-    run_experiment, BuildingSource, ControllerSetup, ExperimentConfig, ExperimentError,
-    ExperimentHooks, FaultConfig, InstanceDump, LbmpcController, MheIdentification, MonthDay,
-    OfflineStart, SupervisoryController, TerminalBar, WeatherSource, SUMMARY_FILE,
+    run_experiment, BuildingSource, Console, ControllerSetup, EventSink, ExperimentConfig,
+    ExperimentError, ExperimentHooks, FaultConfig, InstanceDump, LbmpcController,
+    MheIdentification, MonthDay, OfflineStart, Progress, ProgressEvent, SupervisoryController, Tee,
+    WeatherSource, WorkerBoard, SUMMARY_FILE,
 };
 use lbmpc::identification::BmsLog;
 use lbmpc::mhe::{MheDefences, MheSettings};
@@ -55,7 +59,8 @@ use lbmpc::model::MapForm;
 #[derive(Debug, Parser)]
 #[command(version, about)]
 struct Args {
-    /// EnergyPlus weather file (default: the embedded typical June, Miami).
+    /// EnergyPlus weather file, e.g. data/weather/USA_FL_Miami.Intl.AP.722020_TMY3.epw
+    /// (default: the embedded typical June, Miami).
     #[arg(long, value_name = "FILE.epw")]
     weather: Option<PathBuf>,
     /// Building description (default: the built-in office5).
@@ -97,6 +102,13 @@ struct Args {
     /// processes; every worker replays the same seeded pre-control phase.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     jobs: Option<u64>,
+    /// Seconds between progress lines when stderr is not a terminal (a log, a pipe); in a
+    /// terminal the bars are live.
+    #[arg(long, default_value_t = 30.0, value_name = "S", value_parser = parse_seconds)]
+    progress_every: f64,
+    /// Internal: this process is a worker; progress events go to stdout for the parent.
+    #[arg(long, hide = true)]
+    progress_events: bool,
     /// Fault preset: `none` (default) or `moderate` (every fault on; see above).
     #[arg(long, default_value = "none", value_parser = ["none", "moderate"])]
     faults: String,
@@ -136,7 +148,7 @@ struct Args {
     /// That iteration limit.
     #[arg(long, value_name = "N")]
     fault_solver_iterations: Option<u32>,
-    /// The learned model's supply-air maps (DESIGN §5): bounded (default), zone-aware or
+    /// The learned model's supply-air maps (docs/design.md §5): bounded (default), zone-aware or
     /// paper.
     #[arg(long, default_value = "bounded", value_parser = ["bounded", "zone-aware", "paper"])]
     form: String,
@@ -248,6 +260,7 @@ fn run_workers(
     controllers: &[String],
     jobs: usize,
     out: &std::path::Path,
+    every: Duration,
 ) -> Result<lbmpc::experiment::Summary, (String, u8)> {
     let fail = |m: String| (m, 1u8);
     std::fs::create_dir_all(out).map_err(|e| (format!("--out {}: {e}", out.display()), 2))?;
@@ -260,7 +273,10 @@ fn run_workers(
             Some((f, _)) => (f.to_string(), true),
             None => (a.clone(), false),
         };
-        if ["--controllers", "--out", "--jobs"].contains(&flag.as_str()) {
+        if ["--controllers", "--out", "--jobs", "--progress-events"].contains(&flag.as_str()) {
+            if flag == "--progress-events" {
+                continue;
+            }
             if !inline {
                 it.next();
             }
@@ -282,7 +298,8 @@ fn run_workers(
             .arg(&dir)
             .arg("--jobs")
             .arg("1")
-            .stdout(std::process::Stdio::null())
+            .arg("--progress-events")
+            .stdout(std::process::Stdio::piped())
             .stderr(log)
             .spawn()
             .map_err(|e| fail(format!("starting worker {i}: {e}")))?;
@@ -293,10 +310,10 @@ fn run_workers(
         );
         children.push((i, dir, child));
     }
+    let statuses = watch_workers(&mut children, &groups, every)?;
     let mut parts = Vec::new();
     let mut worst = 0u8;
-    for (i, dir, mut child) in children {
-        let status = child.wait().map_err(|e| fail(e.to_string()))?;
+    for ((i, dir, _), status) in children.into_iter().zip(statuses) {
         let code = status.code().unwrap_or(1) as u8;
         worst = worst.max(code);
         let path = dir.join(SUMMARY_FILE);
@@ -336,6 +353,72 @@ fn run_workers(
         return Err(("a worker refused its input; see its log".into(), 2));
     }
     Ok(summary)
+}
+
+/// Shows the workers' progress (one line or bar each) until every one has exited, and
+/// returns their exit statuses in order. Each worker's stdout is read by a thread of its
+/// own; the lines that are not progress events are dropped.
+fn watch_workers(
+    children: &mut [(usize, PathBuf, std::process::Child)],
+    groups: &[Vec<String>],
+    every: Duration,
+) -> Result<Vec<std::process::ExitStatus>, (String, u8)> {
+    use std::io::BufRead;
+    let names: Vec<(String, usize)> = groups
+        .iter()
+        .enumerate()
+        .map(|(i, g)| (format!("worker {i} ({})", g.join(", ")), g.len() + 1))
+        .collect();
+    let mut board = WorkerBoard::stderr(&names, every);
+    let (tx, rx) = std::sync::mpsc::channel::<(usize, Option<ProgressEvent>)>();
+    for (i, _, child) in children.iter_mut() {
+        let Some(stdout) = child.stdout.take() else {
+            continue;
+        };
+        let (tx, i) = (tx.clone(), *i);
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stdout).lines() {
+                let Ok(line) = line else { break };
+                if let Some(e) = ProgressEvent::from_line(&line) {
+                    if tx.send((i, Some(e))).is_err() {
+                        return;
+                    }
+                }
+            }
+            // End of the worker's output: it exited (or closed stdout).
+            let _ = tx.send((i, None));
+        });
+    }
+    drop(tx);
+    let mut statuses: Vec<Option<std::process::ExitStatus>> = vec![None; children.len()];
+    loop {
+        match rx.recv_timeout(Duration::from_millis(500)) {
+            Ok((i, Some(e))) => board.update(i, e),
+            Ok((i, None)) => {
+                let status = children[i].2.wait().map_err(|e| (e.to_string(), 1))?;
+                board.exited(i, status.success());
+                statuses[i] = Some(status);
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => board.tick(),
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+        }
+    }
+    // A worker whose reader thread could not start (no stdout) is waited for here.
+    statuses
+        .into_iter()
+        .zip(children.iter_mut())
+        .map(|(s, (_, _, child))| match s {
+            Some(s) => Ok(s),
+            None => child.wait().map_err(|e| (e.to_string(), 1)),
+        })
+        .collect()
+}
+
+fn parse_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v < 1e6 => Ok(v),
+        _ => Err(format!("`{s}` is not a number of seconds in (0, 1e6)")),
+    }
 }
 
 fn parse_month_day(s: &str) -> Result<MonthDay, String> {
@@ -398,8 +481,18 @@ fn main() -> ExitCode {
         _ => MapForm::Bounded,
     };
     let (offline_path, offline_passes) = (args.offline_start.clone(), args.offline_passes);
+    let every = Duration::from_secs_f64(args.progress_every);
+    let progress: Box<dyn Progress> = if args.progress_events {
+        // A worker: plain lines into its log, events to the parent (at most one a second).
+        Box::new(Tee(
+            Console::plain(every),
+            EventSink::new(std::io::stdout(), Duration::from_secs(1)),
+        ))
+    } else {
+        Box::new(Console::new().every(every))
+    };
     let mut hooks = ExperimentHooks {
-        progress: Box::new(TerminalBar::new()),
+        progress,
         ..ExperimentHooks::default()
     };
     if let Some(b) = args.lbmpc_backoff {
@@ -471,7 +564,7 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             return ExitCode::from(2);
         }
-        match run_workers(&cfg.controllers, jobs, &cfg.out_dir) {
+        match run_workers(&cfg.controllers, jobs, &cfg.out_dir, every) {
             Ok(s) => Ok(s),
             Err((msg, code)) => {
                 eprintln!("error: {msg}");

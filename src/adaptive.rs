@@ -176,7 +176,7 @@ pub struct AdaptiveController {
 }
 
 impl AdaptiveController {
-    /// A controller for `building` whose parameters start random (DESIGN.md §7, `seed`).
+    /// A controller for `building` whose parameters start random (docs/design.md §7, `seed`).
     pub fn new(
         building: &Building,
         settings: AdaptiveSettings,

@@ -1,4 +1,4 @@
-//! Multisine excitation of the supervisory setpoints for identification (DESIGN.md §10).
+//! Multisine excitation of the supervisory setpoints for identification (docs/design.md §10).
 //!
 //! T_cs(t) = clip(17.5 + Σ_q 1.6 sin(2πt/P_q + φ_q), 11, 24) with P = 40 min, 70 min, 2 h,
 //! 5 h, 11 h; T_zs,i(t) = clip(21 + Σ_q 1.2 sin(2πt/(P_q (1 + 0.17 (i + 1))) + φ_q,i), 14, 26)
@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-/// Shape of the multisine; `Default` is DESIGN.md §10.
+/// Shape of the multisine; `Default` is docs/design.md §10.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MultisineSettings {
     /// Centre of the cooling-coil setpoint T_cs, °C.
@@ -23,7 +23,7 @@ pub struct MultisineSettings {
     /// Clipping range of T_cs, °C.
     pub t_cs_clip_c: (f64, f64),
     /// Centre of the zone reheat setpoints T_zs,i, °C (21: the reheat loops are active
-    /// about a third of the time; at 19 identification stalled, DESIGN.md §10).
+    /// about a third of the time; at 19 identification stalled, docs/design.md §10).
     pub t_zs_center_c: f64,
     /// Amplitude of each T_zs sine, K.
     pub t_zs_amplitude_k: f64,
@@ -89,7 +89,7 @@ pub struct Multisine {
 }
 
 impl Multisine {
-    /// The DESIGN.md §10 multisine for `n_zones` zones with phases from `seed`.
+    /// The docs/design.md §10 multisine for `n_zones` zones with phases from `seed`.
     pub fn new(n_zones: usize, seed: u64) -> Self {
         Self::with_settings(n_zones, seed, MultisineSettings::default())
             .expect("the default settings are valid")

@@ -5,7 +5,7 @@
 //! dynamics, identified online by moving horizon estimation, and an economic MPC that uses
 //! the freshly identified model. Both are Radau-collocated NLPs solved by Ipopt.
 //!
-//! The technical reference is `DESIGN.md` of the project; symbols and units follow it.
+//! The technical reference is `docs/design.md` of the project; symbols and units follow it.
 
 pub mod adaptive;
 pub mod building;

@@ -1,9 +1,9 @@
-//! Occupancy-driven schedules (DESIGN §3, §8): internal gains, comfort band and the
+//! Occupancy-driven schedules (docs/design.md §3, §8): internal gains, comfort band and the
 //! cooling-supply upper limit T_sc^u, all piecewise constant in time.
 //!
 //! Internal gains follow the DOE/PNNL medium-office prototype shapes: hourly fractions of
 //! the peak occupancy (0.0565 person/m² × 120 W), lights (10.55 W/m²) and plug loads
-//! (10.33 W/m²) for weekdays, Saturdays and Sundays. Every range in DESIGN §3 starts and
+//! (10.33 W/m²) for weekdays, Saturdays and Sundays. Every range in docs/design.md §3 starts and
 //! ends on a whole hour, so each profile is a 24-entry table (entry h holds on
 //! [h:00, h+1:00)). Holidays are not modelled (the TMY3 headers declare none).
 //!
@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 /// Hourly fractions for one day: entry h holds on [h:00, h+1:00).
 pub type DayProfile = [f64; 24];
 
-/// Builds a day profile from DESIGN's "hour ranges, value holds until the next" form:
+/// Builds a day profile from the "hour ranges, value holds until the next" form (docs/design.md §3.6):
 /// (start hour, value) steps, the first starting at 0.
 const fn steps(s: &[(usize, f64)]) -> DayProfile {
     let mut p = [0.0; 24];
@@ -88,7 +88,7 @@ pub struct InternalGains {
 }
 
 impl InternalGains {
-    /// DOE/PNNL medium-office prototype values and shapes, exactly as DESIGN §3 lists them.
+    /// DOE/PNNL medium-office prototype values and shapes, exactly as docs/design.md §3 lists them.
     pub fn medium_office() -> Self {
         Self {
             people_per_m2: 0.0565,
@@ -202,7 +202,7 @@ pub struct OccupancyLimits {
 }
 
 impl OccupancyLimits {
-    /// DESIGN §3/§8: weekdays 07:00-19:00 21-24 °C and T_sc ≤ 20 °C, otherwise
+    /// docs/design.md §3/§8: weekdays 07:00-19:00 21-24 °C and T_sc ≤ 20 °C, otherwise
     /// 15.6-26.7 °C and T_sc ≤ 30 °C.
     pub fn medium_office() -> Self {
         Self {
@@ -234,7 +234,7 @@ pub struct Schedule {
 }
 
 impl Schedule {
-    /// The medium-office schedules of DESIGN §3 on `calendar`.
+    /// The medium-office schedules of docs/design.md §3 on `calendar`.
     pub fn medium_office(calendar: Calendar) -> Self {
         Self {
             calendar,
@@ -299,7 +299,7 @@ impl Schedule {
         }
     }
 
-    /// Comfort band for a constraint at the sample node `t_s` (DESIGN §8): the intersection
+    /// Comfort band for a constraint at the sample node `t_s` (docs/design.md §8): the intersection
     /// of the bands in force on the two sample intervals that meet at the node,
     /// [t_s − dt_s, t_s) and [t_s, t_s + dt_s), each read at its midpoint. Away from a
     /// change it is the band at t_s; on 07:00 and 19:00 it is the occupied band, so the

@@ -1,4 +1,4 @@
-//! The multisine excitation of DESIGN.md §10: formula, clipping, seeding, validation.
+//! The multisine excitation of docs/design.md §10: formula, clipping, seeding, validation.
 
 use std::f64::consts::PI;
 

@@ -1,5 +1,5 @@
 //! The known forecast: node count, values equal to the weather and schedules at the node
-//! times, and the stricter band and T_sc^u at the 07:00 and 19:00 nodes (DESIGN.md §8).
+//! times, and the stricter band and T_sc^u at the 07:00 and 19:00 nodes (docs/design.md §8).
 
 use lbmpc::building::Building;
 use lbmpc::experiment::{Environment, Forecast};

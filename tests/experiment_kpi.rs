@@ -1,4 +1,4 @@
-//! KPIs of DESIGN.md §10 on hand-made series: BOPTEST `tdis_tot` by the trapezoid rule,
+//! KPIs of docs/design.md §10 on hand-made series: BOPTEST `tdis_tot` by the trapezoid rule,
 //! the largest violation, savings against the RBC and the percentiles.
 
 use lbmpc::experiment::{

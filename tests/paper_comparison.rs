@@ -1,4 +1,4 @@
-//! The paper's comparison, short (DESIGN.md §10; issue 7's test): one identification day
+//! The paper's comparison, short (docs/design.md §10; issue 7's test): one identification day
 //! from a fixed seed, then one control day of RBC, EXMPC and LBMPC from the same plant
 //! state. Checks the energy ordering and comfort, every field of `summary.json`, the
 //! figures, and the problem instances the run wrote (replay and Ipopt's derivative test).

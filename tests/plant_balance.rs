@@ -45,7 +45,7 @@ fn office5_parameters_follow_the_geometry() {
     assert!((core_north.2 - 1.5 * 45.4 * 2.74).abs() < 1e-9);
 }
 
-/// Steady state of the §4 zone equations for fixed valves, written out from DESIGN.md
+/// Steady state of the §4 zone equations for fixed valves, written out from docs/design.md
 /// (not from the code's Jacobian): unknowns [T_a (n), T_m (n)].
 fn linear_steady_state(
     p: &PlantParams,
@@ -157,7 +157,7 @@ fn pi_loops_settle_and_the_building_balance_closes() {
         "north reheat should be modulating"
     );
     // Integral action with smooth back-calculation: dI/dt = 0 leaves the offset
-    // e = −Ti (s(z) − z)/(K T_aw), since s(z) ≠ z even mid-range (DESIGN.md §4 as written).
+    // e = −Ti (s(z) − z)/(K T_aw), since s(z) ≠ z even mid-range (docs/design.md §4 as written).
     let sat = p.saturation();
     let e_c = m.exact.t_sc_c - 13.0;
     let z_c = p.k_c_per_k * e_c + x[l.i_c()];

@@ -1,7 +1,7 @@
 //! RK4 step halving over one weekday of RBC operation on smooth synthetic weather: the RBC
 //! runs closed-loop at the 15-s step, and its input sequence is replayed at 7.5 s and 30 s
-//! from the same state and seed (DESIGN.md §4). Measured: 15 s vs 7.5 s 3.6e-4 K; 30 s vs
-//! 15 s 2.9e-3 K (fails the 1e-3 K bound, as DESIGN.md says).
+//! from the same state and seed (docs/design.md §4). Measured: 15 s vs 7.5 s 3.6e-4 K; 30 s vs
+//! 15 s 2.9e-3 K (fails the 1e-3 K bound, as docs/design.md says).
 
 mod plant_support;
 

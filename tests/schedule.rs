@@ -1,4 +1,4 @@
-//! Internal gains, comfort band and T_sc^u schedules (DESIGN §3, §8) on the TMY3 calendar.
+//! Internal gains, comfort band and T_sc^u schedules (docs/design.md §3, §8) on the TMY3 calendar.
 
 use lbmpc::schedule::{ComfortBand, GainFractions, InternalGains, Schedule};
 use lbmpc::weather::calendar::{Calendar, DAY_S, HOUR_S};

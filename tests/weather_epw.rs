@@ -3,12 +3,12 @@
 use lbmpc::weather::calendar::{Calendar, HOUR_S};
 use lbmpc::weather::epw::{self, EpwError};
 use lbmpc::weather::{
-    shared_weather_file, Weather, WeatherError, Weekday, MIAMI_TMY3_EPW, TAMPA_TMY3_EPW,
+    weather_file, Weather, WeatherError, Weekday, MIAMI_TMY3_EPW, TAMPA_TMY3_EPW,
 };
 use std::path::PathBuf;
 
 fn fixture(name: &str) -> PathBuf {
-    shared_weather_file(name).unwrap_or_else(|e| panic!("test fixture missing: {e}"))
+    weather_file(name).unwrap_or_else(|e| panic!("test fixture missing: {e}"))
 }
 
 fn miami_text() -> String {

@@ -1,13 +1,12 @@
-//! Interpolation properties (DESIGN §3) on the real Miami year and on the embedded year:
+//! Interpolation properties (docs/design.md §3) on the real Miami year and on the embedded year:
 //! irradiance keeps every hour's mean, is ≥ 0 and is 0 in dark hours; temperature passes
 //! through the hour-end points and is linear between them.
 
 use lbmpc::weather::calendar::HOUR_S;
-use lbmpc::weather::{shared_weather_file, Weather, WeatherSample, MIAMI_TMY3_EPW};
+use lbmpc::weather::{weather_file, Weather, WeatherSample, MIAMI_TMY3_EPW};
 
 fn miami() -> Weather {
-    let path =
-        shared_weather_file(MIAMI_TMY3_EPW).unwrap_or_else(|e| panic!("test fixture missing: {e}"));
+    let path = weather_file(MIAMI_TMY3_EPW).unwrap_or_else(|e| panic!("test fixture missing: {e}"));
     Weather::from_epw(path).expect("Miami parses")
 }
 

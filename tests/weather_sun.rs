@@ -2,9 +2,7 @@
 
 use lbmpc::weather::calendar::{Calendar, HOUR_S};
 use lbmpc::weather::embedded::MIAMI;
-use lbmpc::weather::{
-    facade_irradiance_from, shared_weather_file, sun_position, Weather, MIAMI_TMY3_EPW,
-};
+use lbmpc::weather::{facade_irradiance_from, sun_position, weather_file, Weather, MIAMI_TMY3_EPW};
 
 /// Facade azimuths (from south, west positive) of office5: north, east, south, west.
 const NORTH: f64 = 180.0;
@@ -106,8 +104,7 @@ fn azimuth_is_east_negative_in_the_morning_and_west_positive_after_noon() {
 
 #[test]
 fn facade_irradiance_follows_the_sun() {
-    let path =
-        shared_weather_file(MIAMI_TMY3_EPW).unwrap_or_else(|e| panic!("test fixture missing: {e}"));
+    let path = weather_file(MIAMI_TMY3_EPW).unwrap_or_else(|e| panic!("test fixture missing: {e}"));
     let w = Weather::from_epw(path).expect("Miami parses");
     // 9 June is the sunniest June day of the file (GHI 993 W/m² in hour 13).
     let (am, pm) = (june(9, 9.0), june(9, 16.0));

@@ -45,8 +45,8 @@ pub struct Adjacency {
     pub length_m: f64,
 }
 
-/// The plant's construction and equipment constants (DESIGN.md §4); `Default` gives the
-/// DESIGN values. Missing JSON fields take their defaults.
+/// The plant's construction and equipment constants (docs/design.md §4); `Default` gives the
+/// documented values. Missing JSON fields take their defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Construction {
@@ -149,7 +149,7 @@ pub struct Building {
     pub zones: Vec<Zone>,
     /// Interior partitions (unordered zone pairs, each once).
     pub adjacency: Vec<Adjacency>,
-    /// Plant constants; DESIGN defaults when omitted.
+    /// Plant constants; docs/design.md §4 defaults when omitted.
     #[serde(default)]
     pub construction: Construction,
 }

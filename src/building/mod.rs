@@ -1,4 +1,4 @@
-//! The building as data (DESIGN.md §2): zones, partitions, air flows and the plant's
+//! The building as data (docs/design.md §2): zones, partitions, air flows and the plant's
 //! construction constants, so that any n-zone building runs through the same plant code.
 
 mod description;

@@ -1,11 +1,11 @@
-//! The built-in five-zone office floor (DESIGN.md §2, after the Modelica Buildings
+//! The built-in five-zone office floor (docs/design.md §2, after the Modelica Buildings
 //! library's VAVReheat example).
 
 use super::{Adjacency, Building, Construction, Zone};
 
 impl Building {
     /// `office5`: zones north, east, south, west, core (indices 0-4), height 2.74 m,
-    /// r_oa = 0.3, DESIGN construction constants.
+    /// r_oa = 0.3, construction constants of docs/design.md §4.2.
     pub fn office5() -> Self {
         let zone = |name: &str, area: f64, vol: f64, len: f64, az: Option<f64>, m: f64| Zone {
             name: name.into(),

@@ -3,7 +3,7 @@
 //! On an interval of length h the state is the Lagrange polynomial through τ0 = 0 and the d
 //! Radau IIA points τ1..τd (τd = 1). The collocation equations are
 //! `Σ_r d[j][r] x_r = h f(x_j, τ_j)` for j = 1..d, and continuity takes x_d as the next
-//! interval's start (DESIGN.md §6). The points are the roots of P_d(2τ−1) − P_{d−1}(2τ−1)
+//! interval's start (docs/design.md §6). The points are the roots of P_d(2τ−1) − P_{d−1}(2τ−1)
 //! (shifted Legendre polynomials); they give order 2d−1 at the interval ends.
 
 use nalgebra::{DMatrix, DVector};

@@ -1,4 +1,4 @@
-//! Supervisory controllers that need no model: the rule-based baselines of DESIGN.md §9.
+//! Supervisory controllers that need no model: the rule-based baselines of docs/design.md §9.
 //! The model-based controllers (EXMPC, LBMPC) live elsewhere; all produce
 //! u = [T_cs, T_zs (n)] in °C.
 

@@ -1,4 +1,4 @@
-//! The two rule-based baselines (DESIGN.md §9).
+//! The two rule-based baselines (docs/design.md §9).
 //!
 //! Both share the reheat on/off logic per zone: a switch needs the state to have lasted
 //! the minimum dwell (10 min); a missing (NaN) zone measurement holds the previous
@@ -57,7 +57,7 @@ impl ReheatSwitch {
     }
 }
 
-/// Settings of the paper's rule; `Default` gives DESIGN.md §9.
+/// Settings of the paper's rule; `Default` gives docs/design.md §9.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct PaperRbcConfig {

@@ -1,4 +1,4 @@
-//! What one run of the paper's experiment (DESIGN.md §10) is made of: weather, building,
+//! What one run of the paper's experiment (docs/design.md §10) is made of: weather, building,
 //! controllers, the pre-control phase's length, the control period and the seed.
 
 use std::fmt;
@@ -94,7 +94,7 @@ impl From<MonthDay> for String {
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum WeatherSource {
-    /// The built-in "typical June, Miami" generator (DESIGN.md §3).
+    /// The built-in "typical June, Miami" generator (docs/design.md §3).
     Embedded,
     /// An EnergyPlus EPW file.
     Epw(PathBuf),
@@ -131,7 +131,7 @@ impl BuildingSource {
 }
 
 /// One experiment: every controller runs the control period from the same plant state
-/// and noise seed, after a common pre-control phase. `Default` is DESIGN.md §10 with the
+/// and noise seed, after a common pre-control phase. `Default` is docs/design.md §10 with the
 /// controllers that exist today.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ExperimentConfig {
@@ -151,7 +151,7 @@ pub struct ExperimentConfig {
     pub seed: u64,
     /// Directory for `summary.json` and the per-controller CSVs.
     pub out_dir: PathBuf,
-    /// Days of RBC warm-up before the control start when `id_days` is 0 (DESIGN: 4).
+    /// Days of RBC warm-up before the control start when `id_days` is 0 (4, docs/design.md §10).
     pub warmup_days: u32,
     /// Uniform temperature of every air and mass node at the start of the pre-control
     /// phase, °C (valves closed, loops at rest).

@@ -96,7 +96,7 @@ pub trait SupervisoryController {
     }
 }
 
-/// A rule-based baseline (DESIGN.md §9) as a supervisory controller: it reads the
+/// A rule-based baseline (docs/design.md §9) as a supervisory controller: it reads the
 /// measured zone temperatures and the comfort band and occupancy in force at t_k.
 #[derive(Debug, Clone)]
 pub struct RbcController {

@@ -1,4 +1,4 @@
-//! Key performance indicators of DESIGN.md §10: coil energies, savings against the RBC,
+//! Key performance indicators of docs/design.md §10: coil energies, savings against the RBC,
 //! BOPTEST thermal discomfort `tdis_tot`, the largest comfort violation, and the
 //! distributions of per-sample solve times and Ipopt iterations.
 

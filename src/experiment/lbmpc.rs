@@ -14,7 +14,7 @@ use super::{
 use crate::controller::RbcKind;
 use crate::excitation::Multisine;
 use crate::identification::{
-    offline_fit, run_identification, BmsLog, IdentificationConfig, IdentificationError,
+    offline_fit, run_identification_with, BmsLog, IdentificationConfig, IdentificationError,
     IdentificationPlant, StateSample,
 };
 use crate::mhe::{DefenceCounts, MheSettings, MovingHorizonEstimator};
@@ -162,13 +162,13 @@ impl PreControl for MheIdentification {
             span.n_samples as u64,
             span.samples_per_day as u64,
         );
-        let run = run_identification(
+        let run = run_identification_with(
             &mut ExperimentPlant { sim, env },
             &excitation,
             &mut mhe,
             &config,
+            &mut |_| progress.advance(1),
         );
-        progress.advance(span.n_samples as u64);
         progress.finish(run.is_ok());
         let run = run.map_err(pre_err)?;
         let last_measurement = sim
@@ -224,7 +224,7 @@ impl LbmpcController {
     /// Comfort back-off of the experiment's LBMPC, K (see `MpcSettings::comfort_backoff_k`).
     pub const COMFORT_BACKOFF_K: f64 = MpcSettings::LEARNED_COMFORT_BACKOFF_K;
 
-    /// The experiment's LBMPC settings: DESIGN.md §8 as [`MpcSettings::learned`] tunes it
+    /// The experiment's LBMPC settings: docs/design.md §8 as [`MpcSettings::learned`] tunes it
     /// for a learned model, with [`Self::COMFORT_BACKOFF_K`]. Against the plain defaults
     /// over 3 days (Miami, 7-9 June after 2 identification days, seed 1): 2794.4 vs
     /// 2796.3 kWh, discomfort 0.004 vs 0.010 K·h/zone, no fallbacks either way, MPC p95

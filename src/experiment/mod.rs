@@ -1,4 +1,4 @@
-//! The experiment runner (DESIGN.md §10): weather, building and plant; a pre-control phase
+//! The experiment runner (docs/design.md §10): weather, building and plant; a pre-control phase
 //! (identification, or an RBC warm-up) up to the control start; then each supervisory
 //! controller in closed loop over the control period from the same plant state and
 //! noise seed; KPIs, `summary.json` and one trajectory CSV per controller.
@@ -35,7 +35,9 @@ pub use kpi::{
 pub use lbmpc::{learned_forecast, LbmpcController, LbmpcHandoff, MheIdentification, OfflineStart};
 pub use mpc_controller::{comfort_nodes, plant_forecast, ExmpcController};
 pub use precontrol::{PreControl, PreControlOutcome, PreControlSpan, RbcPreControl};
-pub use progress::{Progress, Silent, TerminalBar};
+pub use progress::{
+    Console, EventSink, PhaseState, Progress, ProgressEvent, Silent, Tee, WorkerBoard,
+};
 pub use registry::{ControllerConstructor, ControllerRegistry, ControllerSetup};
 pub use runner::{run_experiment, ExperimentHooks, SUMMARY_FILE};
 pub use summary::{

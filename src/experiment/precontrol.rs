@@ -1,4 +1,4 @@
-//! The phase before the control period (DESIGN.md §10): identification over the `id_days`
+//! The phase before the control period (docs/design.md §10): identification over the `id_days`
 //! days just before the control start, or, with `id_days` = 0, an RBC warm-up over the 4
 //! days before it that no controller's figures include. It brings the plant to the
 //! control start; the state it leaves is the same for every controller.

@@ -1,4 +1,4 @@
-//! The paper's experiment (DESIGN.md §10): one pre-control phase, then every controller
+//! The paper's experiment (docs/design.md §10): one pre-control phase, then every controller
 //! runs the control period from a clone of the same plant (state, disturbance and noise
 //! streams), one after another. Each finished controller's figures go into
 //! `summary.json` at once, so a failure later keeps them.

@@ -61,7 +61,7 @@ pub struct IpoptIterations {
     pub mhe: Option<IterationSpread>,
 }
 
-/// KPIs of one controller over the control period (DESIGN.md §10).
+/// KPIs of one controller over the control period (docs/design.md §10).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ControllerSummary {
     /// Cooling-coil energy, kWh.

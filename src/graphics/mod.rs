@@ -1,4 +1,4 @@
-//! Figures of an experiment's output directory (DESIGN.md §10; the paper's Fig. 2 and
+//! Figures of an experiment's output directory (docs/design.md §10; the paper's Fig. 2 and
 //! Fig. 3), drawn from the files the runner wrote, so they can be redrawn after a run and
 //! after `--jobs` workers have merged their results.
 //!

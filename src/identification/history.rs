@@ -5,7 +5,7 @@
 //! The fit replays the log through the MHE (same model, weights and bounds as online) for
 //! a few passes, each starting from the previous pass's parameters: a batch estimate over
 //! the whole record assembled from the MHE's own windows, with nothing new to tune or to
-//! differentiate. DESIGN.md does not say how the offline estimate is to be made.
+//! differentiate. docs/design.md does not say how the offline estimate is to be made.
 //!
 //! The log is read by column name, so the experiment's own files are valid logs: a
 //! controller's trajectory (`rbc.csv`: `t_zone_meas_c_<zone>`, `t_sc_meas_c`,

@@ -1,4 +1,4 @@
-//! Metrics of an identification run (DESIGN.md §10): open-loop prediction residuals from
+//! Metrics of an identification run (docs/design.md §10): open-loop prediction residuals from
 //! every prediction start, the convergence step, and MHE solve statistics.
 
 use serde::{Deserialize, Serialize};

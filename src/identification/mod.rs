@@ -1,4 +1,4 @@
-//! The identification experiment (DESIGN.md §10): a plant under multisine excitation, the
+//! The identification experiment (docs/design.md §10): a plant under multisine excitation, the
 //! MHE at every sample from random parameters, and the estimation metrics: per-sample
 //! estimates and solve statistics, the 48-step open-loop prediction residuals from every
 //! start, and the convergence step.
@@ -228,6 +228,18 @@ pub fn run_identification(
     mhe: &mut MovingHorizonEstimator,
     config: &IdentificationConfig,
 ) -> Result<IdentificationRun, IdentificationError> {
+    run_identification_with(plant, excitation, mhe, config, &mut |_| {})
+}
+
+/// [`run_identification`], calling `on_sample(k)` after sample `k` is done (progress of a
+/// long run; it cannot change the result).
+pub fn run_identification_with(
+    plant: &mut dyn IdentificationPlant,
+    excitation: &Multisine,
+    mhe: &mut MovingHorizonEstimator,
+    config: &IdentificationConfig,
+    on_sample: &mut dyn FnMut(usize),
+) -> Result<IdentificationRun, IdentificationError> {
     if !(0.0..=1.0).contains(&config.missing_fraction) {
         return Err(IdentificationError::Config {
             field: "missing_fraction",
@@ -321,6 +333,7 @@ pub fn run_identification(
         });
         sample = plant.advance(&u)?;
         u_prev = Some(u);
+        on_sample(k);
     }
     let rmse: Vec<f64> = predictions.iter().map(|r| r.rmse_zones_t_sc_k).collect();
     let conv = convergence_step(

@@ -95,7 +95,7 @@ impl Site {
     }
 }
 
-/// The ground-truth plant (DESIGN.md §4) in its site.
+/// The ground-truth plant (docs/design.md §4) in its site.
 #[derive(Debug, Clone)]
 pub struct BuildingPlant {
     sim: Simulator,

@@ -1,6 +1,6 @@
 //! A physically plausible "true" parameter vector of the learned model, built from the
 //! building data, so that the learned model itself can serve as a plant with known
-//! parameters (identifiability tests, DESIGN.md §7).
+//! parameters (identifiability tests, docs/design.md §7).
 //!
 //! RC part from the plant's geometry (§4): C_i = C_a,i + 0.1 C_m,i (air plus the fast part
 //! of the furniture), U_ij = UA_ij, U_i0 = UA_win,i + UA_wall,i (0.05 kW/K for interior

@@ -1,5 +1,5 @@
 //! Moving horizon estimation of the learned model's states and all its parameters
-//! (DESIGN.md §7), over the generic transcription.
+//! (docs/design.md §7), over the generic transcription.
 //!
 //! Every sample the estimator takes the newest measurement y_k (all 2n + 1 states, NaN
 //! where missing), the disturbances d_k and the input applied since the previous sample,
@@ -172,7 +172,7 @@ impl MovingHorizonEstimator {
     }
 
     /// An estimator for `model` starting from the parameters `p0` (e.g.
-    /// `model.random_params(seed)`, DESIGN.md §7).
+    /// `model.random_params(seed)`, docs/design.md §7).
     pub fn new(model: LearnedModel, settings: MheSettings, p0: Vec<f64>) -> Result<Self, MheError> {
         settings.validate()?;
         check_len("p0", &p0, model.n_params())?;
@@ -410,7 +410,7 @@ impl MovingHorizonEstimator {
             (Some((nodes, p_new)), true) => Some(self.judge_update(nodes, p_new, intervals)),
             _ => None,
         };
-        let accepted = solved && verdict.map_or(true, |v| v.accept || !defs.guard);
+        let accepted = solved && verdict.is_none_or(|v| v.accept || !defs.guard);
         if solved && !accepted {
             self.defence.counts.rejected_updates += 1;
         } else if !solved {

@@ -1,4 +1,4 @@
-//! The MHE's NLP over the generic transcription (DESIGN.md §7), for one window length.
+//! The MHE's NLP over the generic transcription (docs/design.md §7), for one window length.
 //!
 //! min ‖x_0 − x̄‖²_Px + Σ_j Pp_j ((p_j − p̂_j)/s_j)² + Σ_{l=0..M} ‖y_l − x_l‖²_Pv
 //!     + Σ_{l=0..M−1} ‖w_l‖²_Pw

@@ -1,4 +1,4 @@
-//! Typed settings of the moving horizon estimator (DESIGN.md §7), with a builder.
+//! Typed settings of the moving horizon estimator (docs/design.md §7), with a builder.
 //!
 //! # Tuning (the defaults)
 //!
@@ -8,7 +8,7 @@
 //! excitation, `bounded` form, M = 24, parameter seeds 1 and 2 (`examples/identify.rs`).
 //! Score: the 4-hour zones-and-T_sc prediction RMSE over the last 12 h of prediction
 //! starts, and the longest run of starts below 0.75 K. Procedure, one group at a time from
-//! DESIGN.md §7's starting values (Pv 25, Px 10, Pw 30/200/4, Pp 1/100/1/100):
+//! docs/design.md §7's starting values (Pv 25, Px 10, Pw 30/200/4, Pp 1/100/1/100):
 //!
 //! 1. Pv = 1/σ_v² = 25 K⁻² from the sensor noise σ_v = 0.2 K (not tuned).
 //! 2. Pw on the zones, factors of 10 (seed 1): 3 → 0.910 K, 30 → 0.652 K, 300 → 0.611 K;
@@ -18,7 +18,7 @@
 //! 3. Pp on U and NN ×0.1 (10/10) → 1.195 K, ×10 (1000/1000) → 0.932 K (seed 1, Pw 30):
 //!    both worse than 100/100, kept.
 //! 4. Pw on T_sc (200), T_sh (4), Px (10) and Pp on C and A (1) were not scanned for lack
-//!    of time and are DESIGN.md's values.
+//!    of time and are docs/design.md's values.
 //!
 //! Floors of the relative scale s_j = max(|p̂_j|, floor_j): C 1 MJ/K (the lower end of its
 //! random initialisation; a zone air node is 2-16 MJ/K), U 0.01 kW/K (a corner partition
@@ -104,7 +104,7 @@ impl GroupValues {
     }
 }
 
-/// Settings of the MHE. Defaults: DESIGN.md §7, tuned as described in the module docs.
+/// Settings of the MHE. Defaults: docs/design.md §7, tuned as described in the module docs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MheSettings {
     /// Window length M in intervals (M + 1 measurement times).

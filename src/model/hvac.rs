@@ -19,7 +19,7 @@ pub trait HvacModel: CollocationModel + Send + Sync {
     }
 
     /// Whether T_sh,i ≥ T_sc holds by construction at every node the discrete maps produce
-    /// (DESIGN §5's bounded form), so that the MPC's constraint on it can never bind.
+    /// (docs/design.md §5's bounded form), so that the MPC's constraint on it can never bind.
     fn reheat_at_least_cooling(&self) -> bool {
         false
     }

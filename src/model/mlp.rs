@@ -1,4 +1,4 @@
-//! The one-hidden-layer tanh network of the learned supply-air maps (DESIGN.md §5):
+//! The one-hidden-layer tanh network of the learned supply-air maps (docs/design.md §5):
 //! net(z) = w2ᵀ tanh(W1 (z − 20)/10 + b1) + b2, parameters ordered W1 (row-major, H×k),
 //! b1 (H), w2 (H), b2.
 //!

@@ -1,4 +1,4 @@
-//! Economic MPC (DESIGN.md §8): one controller over the generic transcription, used with
+//! Economic MPC (docs/design.md §8): one controller over the generic transcription, used with
 //! the learned model and its estimated state (LBMPC) and with the plant model and the true
 //! state (EXMPC).
 

@@ -1,4 +1,4 @@
-//! The economic MPC's NLP over the generic transcription (DESIGN.md §8).
+//! The economic MPC's NLP over the generic transcription (docs/design.md §8).
 //!
 //! min Σ_{l=1..N} (P_c,l + P_h,l)·Δt/3.6e6 + Σ_{l=0..N−1} R‖u_l − u_{l−1}‖² + ρ Σ (s⁻ + s⁺)
 //! s.t. the model, T_heat − s⁻ ≤ T_z ≤ T_cool + s⁺, T_sc,min ≤ T_sc ≤ T_sc^u(t_l),

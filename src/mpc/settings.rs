@@ -1,10 +1,10 @@
-//! Typed settings of the economic MPC (DESIGN.md §8), with a builder.
+//! Typed settings of the economic MPC (docs/design.md §8), with a builder.
 
 use std::time::Duration;
 
 use crate::nlp::IpoptOptions;
 
-/// Settings of the economic MPC. Defaults are DESIGN.md §8's.
+/// Settings of the economic MPC. Defaults are docs/design.md §8's.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MpcSettings {
     /// Horizon N in samples (48 = 4 h at 5 min).
@@ -21,7 +21,7 @@ pub struct MpcSettings {
     pub rho_kwh_per_k: f64,
     /// Back-off of the comfort band the MPC plans against, K on each side: it plans for
     /// [T_heat + b, T_cool − b] (a margin for model error; discomfort is still measured
-    /// against the true band). 0 is DESIGN.md §8; a band narrower than 2b plans for its
+    /// against the true band). 0 is docs/design.md §8; a band narrower than 2b plans for its
     /// midpoint.
     #[serde(default)]
     pub comfort_backoff_k: f64,

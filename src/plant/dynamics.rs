@@ -1,4 +1,4 @@
-//! The plant's right-hand side dx/dt = f(x, u, d) as a `SmoothMap` (DESIGN.md §4), with
+//! The plant's right-hand side dx/dt = f(x, u, d) as a `SmoothMap` (docs/design.md §4), with
 //! exact sparse Jacobian and contracted Hessian. Local variables z = [x (4n+2), u (n+1)],
 //! data c = d (3n+1), output y = dx/dt per second in the layout of x.
 //!
@@ -12,7 +12,7 @@ use super::{PlantLayout, PlantParams, SmoothSaturation};
 /// How the valve and integrator states evolve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ValveMode {
-    /// The PI loops of DESIGN.md §4 drive the valves (the plant).
+    /// The PI loops of docs/design.md §4 drive the valves (the plant).
     #[default]
     PiLoops,
     /// Valves and integrators are held at their state values (dv/dt = dI/dt = 0): the

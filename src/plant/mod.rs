@@ -1,4 +1,4 @@
-//! The ground-truth plant (DESIGN.md §4): two-node zones, a central cooling coil and VAV
+//! The ground-truth plant (docs/design.md §4): two-node zones, a central cooling coil and VAV
 //! reheat boxes behind smooth PI loops. The same `SmoothMap` right-hand side feeds the
 //! simulator and EXMPC, so the physics exists once.
 

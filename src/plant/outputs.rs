@@ -1,5 +1,5 @@
 //! Air-side outputs of the plant as a `SmoothMap`: z = x (4n+2), c = d (3n+1),
-//! y = [T_mix, T_sc, T_sh (n), P_c W, P_h W] (DESIGN.md §4). EXMPC's objective and
+//! y = [T_mix, T_sc, T_sh (n), P_c W, P_h W] (docs/design.md §4). EXMPC's objective and
 //! constraints, the simulator's measurements and its energy meters all read these.
 
 use crate::model::SmoothMap;

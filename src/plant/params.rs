@@ -1,5 +1,5 @@
 //! Plant parameters derived from the building's geometry and construction constants
-//! (DESIGN.md §4).
+//! (docs/design.md §4).
 
 use serde::{Deserialize, Serialize};
 

@@ -4,7 +4,7 @@
 /// s(z) with sharpness β: ≈ clamp(z, 0, 1), smooth so that EXMPC can differentiate it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SmoothSaturation {
-    /// Sharpness β (DESIGN: 20).
+    /// Sharpness β (20, docs/design.md §4).
     pub beta: f64,
 }
 

@@ -1,6 +1,6 @@
 //! The ground-truth simulator: integrates `PlantDynamics::eval` with fixed-step RK4 over
 //! each sample, meters coil energy, draws the unmeasured AR(1) heat disturbance Q_other
-//! and adds measurement noise (DESIGN.md §4).
+//! and adds measurement noise (docs/design.md §4).
 //!
 //! Energy metering: P_c and P_h are integrated as extra RK4 quadrature states, i.e. with
 //! the weights h/6·(1, 2, 2, 1) on their values at the four RK4 stage points (Simpson's
@@ -45,7 +45,7 @@ impl<F: Fn(f64) -> PlantDisturbance> Disturbance for F {
     }
 }
 
-/// Simulator settings; `Default` gives DESIGN.md §4.
+/// Simulator settings; `Default` gives docs/design.md §4.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SimulatorConfig {

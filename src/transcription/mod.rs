@@ -1,7 +1,7 @@
 //! One generic transcription: a model, a horizon and data become a sparse `Nlp`.
 //!
 //! Continuous states are Lagrange polynomials through the Radau IIA points on each sample
-//! interval (DESIGN.md §6); discrete states (the supply-air maps) live on the sample nodes.
+//! interval (docs/design.md §6); discrete states (the supply-air maps) live on the sample nodes.
 //! Everything that is not linear, the model's right-hand side at each collocation point, its
 //! discrete map on each interval and its output map at any node, is an *element*: a
 //! `SmoothMap` evaluated on a few NLP variables whose outputs feed constraint rows or the

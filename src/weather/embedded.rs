@@ -1,4 +1,4 @@
-//! The embedded default weather, "typical June, Miami" (DESIGN §3): deterministic, no file.
+//! The embedded default weather, "typical June, Miami" (docs/design.md §3): deterministic, no file.
 //!
 //! Built for the whole (non-leap, TMY3-calendar) year so that any control period from May
 //! to early July (and beyond) has data, but every day has the June climate; it is not a

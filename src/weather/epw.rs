@@ -1,4 +1,4 @@
-//! Reader for EnergyPlus weather files (EPW), the format of the TMY3 fixtures.
+//! Reader for EnergyPlus weather files (EPW), the format of the TMY3 files in `data/weather`.
 //!
 //! An EPW file is eight comma-separated header lines (`LOCATION`, …, `DATA PERIODS`)
 //! followed by one row per hour. We read from the header the latitude, longitude and UTC

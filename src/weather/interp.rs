@@ -1,4 +1,4 @@
-//! Interpolation of hourly weather data to any time (DESIGN §3).
+//! Interpolation of hourly weather data to any time (docs/design.md §3).
 //!
 //! Hour h (0-based) covers [3600 h, 3600 (h + 1)) s; the data are treated as periodic
 //! over the year (a TMY year wraps onto itself, as EnergyPlus does), so the hour before

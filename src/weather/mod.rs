@@ -1,4 +1,4 @@
-//! Weather input (DESIGN §3): hourly data from an EPW file or the embedded "typical June,
+//! Weather input (docs/design.md §3): hourly data from an EPW file or the embedded "typical June,
 //! Miami" generator, interpolated to any time, with the sun position and facade irradiance.
 //!
 //! Time `t_s` is seconds since 1 January 00:00 local standard time of the weather year;
@@ -24,11 +24,11 @@ use thiserror::Error;
 
 /// Hours in the (non-leap) weather year.
 pub const HOURS_PER_YEAR: usize = 8760;
-/// Environment variable naming the directory of the shared weather files.
+/// Environment variable naming a directory searched for weather files before the bundled one.
 pub const WEATHER_DIR_ENV: &str = "LBMPC_WEATHER_DIR";
-/// File name of the Miami TMY3 fixture.
+/// File name of the Miami TMY3 file in `data/weather`.
 pub const MIAMI_TMY3_EPW: &str = "USA_FL_Miami.Intl.AP.722020_TMY3.epw";
-/// File name of the Tampa TMY3 fixture.
+/// File name of the Tampa TMY3 file in `data/weather`.
 pub const TAMPA_TMY3_EPW: &str = "USA_FL_Tampa.Intl.AP.722110_TMY3.epw";
 
 /// Site of the weather data; the sun position needs all three numbers.
@@ -96,31 +96,44 @@ pub enum WeatherError {
         /// Offending value.
         value: f64,
     },
-    /// A shared weather file is not where it should be.
-    #[error("weather file {path} not found (set {WEATHER_DIR_ENV} to the directory holding the TMY3 files)")]
+    /// A weather file is in none of the directories searched.
+    #[error("weather file not found; looked for {} (set {WEATHER_DIR_ENV} to a directory holding it)", display_paths(.searched))]
     MissingFile {
-        /// Where it was looked for.
-        path: PathBuf,
+        /// Every path tried, in order.
+        searched: Vec<PathBuf>,
     },
 }
 
-/// Directory of the shared weather files: `$LBMPC_WEATHER_DIR`, else
-/// `<crate>/../shared/weather` (the files are public fixtures kept outside the repository).
-pub fn shared_weather_dir() -> PathBuf {
-    match std::env::var_os(WEATHER_DIR_ENV) {
-        Some(dir) if !dir.is_empty() => PathBuf::from(dir),
-        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/weather"),
+/// The weather files committed with the crate: `<crate>/data/weather` (the two TMY3 files,
+/// with their source and checksums beside them).
+pub fn bundled_weather_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/weather")
+}
+
+/// Directories searched for a weather file, in order: `$LBMPC_WEATHER_DIR` when it is set
+/// and not empty (a user's own files, or replacements), then [`bundled_weather_dir`].
+pub fn weather_dirs() -> Vec<PathBuf> {
+    let mut dirs = Vec::with_capacity(2);
+    if let Some(dir) = std::env::var_os(WEATHER_DIR_ENV).filter(|d| !d.is_empty()) {
+        dirs.push(PathBuf::from(dir));
+    }
+    dirs.push(bundled_weather_dir());
+    dirs
+}
+
+/// Path of the weather file `name` in the first of [`weather_dirs`] that holds it, or an
+/// error naming every place it was looked for.
+pub fn weather_file(name: &str) -> Result<PathBuf, WeatherError> {
+    let searched: Vec<PathBuf> = weather_dirs().into_iter().map(|d| d.join(name)).collect();
+    match searched.iter().find(|p| p.is_file()) {
+        Some(path) => Ok(path.clone()),
+        None => Err(WeatherError::MissingFile { searched }),
     }
 }
 
-/// Path of a file in [`shared_weather_dir`], or an error saying where it was looked for.
-pub fn shared_weather_file(name: &str) -> Result<PathBuf, WeatherError> {
-    let path = shared_weather_dir().join(name);
-    if path.is_file() {
-        Ok(path)
-    } else {
-        Err(WeatherError::MissingFile { path })
-    }
+fn display_paths(paths: &[PathBuf]) -> String {
+    let shown: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+    shown.join(", ")
 }
 
 /// Weather over one periodic year, ready to be sampled at any time.
@@ -186,7 +199,7 @@ impl Weather {
         })
     }
 
-    /// Reads an EPW file (DESIGN §3); the source description is the file's path.
+    /// Reads an EPW file (docs/design.md §3); the source description is the file's path.
     pub fn from_epw(path: impl AsRef<Path>) -> Result<Self, WeatherError> {
         let path = path.as_ref();
         let data = epw::read_epw(path)?;
@@ -229,7 +242,7 @@ impl Weather {
         &self.records
     }
 
-    /// Interpolated weather at `t_s` (DESIGN §3: temperature linear between hour-end
+    /// Interpolated weather at `t_s` (docs/design.md §3: temperature linear between hour-end
     /// values; irradiance mean-preserving, ≥ 0, zero in dark hours).
     pub fn at(&self, t_s: f64) -> WeatherSample {
         WeatherSample {

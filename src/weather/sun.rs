@@ -1,4 +1,4 @@
-//! Sun position and the irradiance on a vertical facade (DESIGN §3, used by the plant).
+//! Sun position and the irradiance on a vertical facade (docs/design.md §3, used by the plant).
 //!
 //! Declination δ and equation of time E are Spencer's (1971) Fourier series in the
 //! fractional year γ, as given in NOAA's "General Solar Position Calculations" (Global
@@ -98,7 +98,7 @@ pub fn sun_position(location: &Location, t_s: f64) -> SunPosition {
 
 /// Irradiance on a vertical facade of azimuth γ = `azimuth_deg` (from south, west positive):
 /// I = DNI·max(0, cos θ) + 0.5·DHI + 0.1·GHI with cos θ = cos α · cos(γ_s − γ), and no beam
-/// term while the sun is below the horizon (DESIGN §3). Lets a caller that needs several
+/// term while the sun is below the horizon (docs/design.md §3). Lets a caller that needs several
 /// facades compute the sun and the weather sample once.
 pub fn facade_irradiance_from(sun: &SunPosition, sample: &WeatherSample, azimuth_deg: f64) -> f64 {
     let beam = if sun.is_up() {

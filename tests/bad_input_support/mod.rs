@@ -10,11 +10,11 @@ use lbmpc::building::Building;
 use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
 use lbmpc::mpc::{ModelKind, MpcForecast, MpcInput, MpcInstance, MpcSettings};
 use lbmpc::plant::PlantParams;
-use lbmpc::weather::{shared_weather_file, MIAMI_TMY3_EPW};
+use lbmpc::weather::{weather_file, MIAMI_TMY3_EPW};
 
-/// The Miami TMY3 text (read in place from the shared weather directory).
+/// The Miami TMY3 text (from `data/weather`).
 pub fn miami_text() -> String {
-    let path = shared_weather_file(MIAMI_TMY3_EPW).unwrap_or_else(|e| panic!("fixture: {e}"));
+    let path = weather_file(MIAMI_TMY3_EPW).unwrap_or_else(|e| panic!("fixture: {e}"));
     std::fs::read_to_string(path).expect("readable Miami EPW")
 }
 

@@ -32,7 +32,7 @@ pub fn occupied(t_s: f64) -> bool {
     (7.0..19.0).contains(&h)
 }
 
-/// Comfort band of the synthetic weekday (DESIGN.md §3).
+/// Comfort band of the synthetic weekday (docs/design.md §3).
 pub fn band(t_s: f64) -> (f64, f64) {
     if occupied(t_s) {
         (21.0, 24.0)

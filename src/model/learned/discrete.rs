@@ -1,4 +1,4 @@
-//! The discrete supply-air maps of DESIGN.md §5, xd_{k+1} = [T_sc,k+1, T_sh,k+1 (n)], in
+//! The discrete supply-air maps of docs/design.md §5, xd_{k+1} = [T_sc,k+1, T_sh,k+1 (n)], in
 //! the three forms (`paper`, `zone-aware`, `bounded`), explicit in sample-k quantities.
 //!
 //! Every output is an affine part plus terms β·g(net(v)) with g the identity or the

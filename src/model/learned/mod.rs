@@ -1,4 +1,4 @@
-//! The learned control model of DESIGN.md §5 for any building graph: a first-order RC zone
+//! The learned control model of docs/design.md §5 for any building graph: a first-order RC zone
 //! model (continuous, collocated) plus neural supply-air maps (discrete, on sample nodes).
 //!
 //! Fixed layouts, which the transcription relies on (n zones, n_p parameters):
@@ -28,10 +28,10 @@ use super::mlp::{Mlp, MlpError};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-/// Specific heat of air, J/(kg K) (DESIGN.md §1).
+/// Specific heat of air, J/(kg K) (docs/design.md §1).
 pub const C_PA_J_PER_KG_K: f64 = 1006.0;
 
-/// Which discrete supply-air maps the model uses (DESIGN.md §5 table).
+/// Which discrete supply-air maps the model uses (docs/design.md §5 table).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum MapForm {
@@ -40,7 +40,7 @@ pub enum MapForm {
     /// As `Paper`, with the zone temperature as a fourth reheat input.
     ZoneAware,
     /// T_sc,k+1 = T_sc,k + 10·net_c, T_sh,k+1 = T_sc,k+1 + ΔT_h·σ(net_i): T_sh ≥ T_sc by
-    /// construction (the default, see DESIGN.md §5 for why).
+    /// construction (the default, see docs/design.md §5 for why).
     #[default]
     Bounded,
 }

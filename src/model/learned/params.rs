@@ -1,4 +1,4 @@
-//! The parameter vector p: layout, names, groups, bounds (DESIGN.md §7) and the seeded
+//! The parameter vector p: layout, names, groups, bounds (docs/design.md §7) and the seeded
 //! random initialisation the MHE starts from.
 
 use super::LearnedModel;

@@ -1,4 +1,4 @@
-//! The zone energy balance of DESIGN.md §5 as a smooth map (K/s):
+//! The zone energy balance of docs/design.md §5 as a smooth map (K/s):
 //!
 //! C_i dT_z,i/dt = Σ_j U_ij (T_z,j − T_z,i) + U_i0 (T_amb − T_z,i) + Q_occ,i + A_i η
 //!                 + m_i c_pa (T_sh,i(τ) − T_z,i),
