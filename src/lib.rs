@@ -28,3 +28,9 @@ pub mod transcription;
 pub mod weather;
 
 pub use provenance::Provenance;
+
+/// The README's Rust examples, compiled with the doctests so the embedding example stays
+/// true to the API.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -421,12 +421,21 @@ impl WorkerBoard<std::io::Stderr> {
     pub fn stderr(workers: &[(String, usize)], every: Duration) -> Self {
         if std::io::stderr().is_terminal() {
             let multi = MultiProgress::with_draw_target(ProgressDrawTarget::stderr());
+            // One width for every name, so the bars line up.
+            let width = workers
+                .iter()
+                .map(|(n, _)| n.chars().count())
+                .max()
+                .unwrap_or(0);
+            let style = ProgressStyle::with_template("{prefix} [{bar:25}] {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> ");
             let rows = workers
                 .iter()
                 .map(|(name, phases)| {
                     let bar = multi.add(ProgressBar::new(1));
-                    bar.set_style(bar_style());
-                    bar.set_prefix(name.clone());
+                    bar.set_style(style.clone());
+                    bar.set_prefix(format!("{name:<width$}"));
                     bar.set_message("starting");
                     WorkerRow {
                         name: name.clone(),

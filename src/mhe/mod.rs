@@ -7,7 +7,8 @@
 //! NLP per window length). Full windows are warm-started from the previous solution shifted
 //! by one sample (primal and multipliers); the new last node starts at its measurement, or
 //! at the one-step prediction where that is missing. A failed solve keeps the previous
-//! parameters, predicts the state one step and drops the warm start.
+//! parameters, drops the warm start and reports the newest measurement, with the one-step
+//! prediction filling the entries that are missing.
 
 mod defences;
 mod problem;

@@ -9,7 +9,7 @@ use std::fmt;
 /// Why an evaluation failed; Ipopt then backtracks (or stops, if at the starting point).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct EvalError {
-    /// What could not be evaluated and why, e.g. "objective: NaN at x[12]".
+    /// What could not be evaluated and why, e.g. "objective: NaN at x\[12\]".
     pub message: String,
 }
 
