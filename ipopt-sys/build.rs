@@ -1,4 +1,5 @@
-//! Finds Debian's Ipopt with pkg-config and generates bindings to its C interface.
+//! Finds Debian's Ipopt with pkg-config and generates bindings to its C interface and to
+//! the MA27 slot of its HSL loader.
 //!
 //! Only `-lipopt` is linked: Debian's `ipopt.pc` also lists `-llapack -lblas`, which need
 //! the -dev packages of those libraries, while `libipopt.so` records its own dependencies.
@@ -45,6 +46,11 @@ fn main() {
         .allowlist_type("Intermediate_CB")
         .allowlist_type("ApplicationReturnStatus")
         .allowlist_type("AlgorithmMode")
+        // The HSL loader's MA27 slot (coin/HSLLoader.h): a process can register its own
+        // MA27-compatible routines there and run Ipopt with `linear_solver ma27`.
+        .allowlist_function("LSL_setMA27")
+        .allowlist_function("LSL_isMA27available")
+        .allowlist_type("ma27(ad|bd|cd|id)_t")
         // Constants, never a Rust enum: an unknown code from the library must not be UB.
         .constified_enum_module("ApplicationReturnStatus")
         .constified_enum_module("AlgorithmMode")
@@ -58,7 +64,7 @@ fn main() {
         builder.generate()
     })) {
         Ok(Ok(b)) => b,
-        Ok(Err(e)) => panic!("ipopt-sys: bindgen failed on coin/IpStdCInterface.h ({e}); {HELP}"),
+        Ok(Err(e)) => panic!("ipopt-sys: bindgen failed on coin/IpStdCInterface.h or coin/HSLLoader.h ({e}); {HELP}"),
         Err(_) => panic!("ipopt-sys: bindgen could not load libclang; {HELP}"),
     };
     let out = PathBuf::from(env::var("OUT_DIR").expect("OUT_DIR set by cargo"));

@@ -1,1 +1,2 @@
 #include <coin/IpStdCInterface.h>
+#include <coin/HSLLoader.h>
