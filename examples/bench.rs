@@ -283,7 +283,7 @@ fn bench_mhe(
     let mut u_prev: Option<Vec<f64>> = None;
     for k in 0..samples {
         let d = plant.model_disturbance(plant.time_s());
-        if k > m && k >= skip && (k - skip) % cold_every == 0 {
+        if k > m && k >= skip && (k - skip).is_multiple_of(cold_every) {
             let mut c = mhe.clone();
             c.forget_warm_start();
             let e = c.step(&sample.measured, &d, u_prev.as_deref())?;

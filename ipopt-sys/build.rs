@@ -64,7 +64,9 @@ fn main() {
         builder.generate()
     })) {
         Ok(Ok(b)) => b,
-        Ok(Err(e)) => panic!("ipopt-sys: bindgen failed on coin/IpStdCInterface.h or coin/HSLLoader.h ({e}); {HELP}"),
+        Ok(Err(e)) => panic!(
+            "ipopt-sys: bindgen failed on coin/IpStdCInterface.h or coin/HSLLoader.h ({e}); {HELP}"
+        ),
         Err(_) => panic!("ipopt-sys: bindgen could not load libclang; {HELP}"),
     };
     let out = PathBuf::from(env::var("OUT_DIR").expect("OUT_DIR set by cargo"));

@@ -250,7 +250,7 @@ impl SupervisoryController for FakeMpc {
         };
         d.mpc = Some(stats(ctx.k as f64, 3 + ctx.k % 2));
         d.mhe = Some(stats(2.0, 7));
-        if ctx.k % 100 == 0 {
+        if ctx.k.is_multiple_of(100) {
             d.fallback = Some("shifted plan".into());
         }
         Ok(d)

@@ -110,9 +110,9 @@ impl Building {
     /// divides n, else one floor with (n − 1)/4 segments per side when 4 divides n − 1;
     /// `None` for other n.
     pub fn generated_with_zones(n: usize) -> Option<Self> {
-        if n > 0 && n % 5 == 0 {
+        if n > 0 && n.is_multiple_of(5) {
             Some(Self::generated_office(n / 5, 1))
-        } else if n > 1 && (n - 1) % 4 == 0 {
+        } else if n > 1 && (n - 1).is_multiple_of(4) {
             Some(Self::generated_office(1, (n - 1) / 4))
         } else {
             None

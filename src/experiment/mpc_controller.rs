@@ -84,7 +84,10 @@ impl RecordedMpc {
         input: &MpcInput<'_>,
         max_iter: Option<u32>,
     ) -> Result<MpcStep, ControllerError> {
-        let dump = self.dump.as_ref().filter(|d| k % d.every.max(1) == 0);
+        let dump = self
+            .dump
+            .as_ref()
+            .filter(|d| k.is_multiple_of(d.every.max(1)));
         let warm_start = dump.and_then(|_| self.mpc.next_warm_start());
         let step = match max_iter {
             None => self.mpc.step(input).map_err(other)?,

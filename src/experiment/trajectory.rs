@@ -150,7 +150,7 @@ impl TrajectoryWriter {
         s.push_str(if r.fallback { ",1" } else { ",0" });
         self.line(&s)?;
         self.rows += 1;
-        if self.rows % self.flush_every == 0 {
+        if self.rows.is_multiple_of(self.flush_every) {
             self.flush()?;
         }
         Ok(())

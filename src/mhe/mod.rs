@@ -410,7 +410,7 @@ impl MovingHorizonEstimator {
             (Some((nodes, p_new)), true) => Some(self.judge_update(nodes, p_new, intervals)),
             _ => None,
         };
-        let accepted = solved && verdict.map_or(true, |v| v.accept || !defs.guard);
+        let accepted = solved && verdict.is_none_or(|v| v.accept || !defs.guard);
         if solved && !accepted {
             self.defence.counts.rejected_updates += 1;
         } else if !solved {

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use thiserror::Error;
 
-use super::{Callback, EvalFailure};
+use super::{Callback, EvalFailure, LinearSolver};
 
 /// Which sparse matrix a pattern belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -187,6 +187,15 @@ pub enum SolveError {
         /// The callback that panicked.
         callback: Callback,
         /// The panic message, if it was a string.
+        message: String,
+    },
+    /// This crate's linear solver failed inside Ipopt (a panic, or factor state it could
+    /// not find); Ipopt was told of a fatal error and the solve's result is not used.
+    #[error("linear solver {solver}: {message}")]
+    LinearSolver {
+        /// Which linear solver.
+        solver: LinearSolver,
+        /// What went wrong.
         message: String,
     },
     /// An evaluation failed where the derivative checker needed it.

@@ -11,6 +11,7 @@ mod check;
 mod error;
 mod forward;
 mod ipopt_check;
+pub mod ldl;
 mod options;
 mod problem;
 mod solution;
@@ -25,6 +26,7 @@ pub use ipopt_check::{
     ipopt_derivative_test, parse_derivative_log, DerivativeTestOrder, IpoptDerivativeReport,
     IpoptDerivativeTest,
 };
+pub use ldl::ma27::{ma27_available, LdlStats};
 pub use options::{
     HessianApproximation, IpoptOptions, LinearSolver, MuStrategy, OptionValue, OutputFile,
     WarmStartOptions, IPOPT_DEFAULT_BOUND_INF, SOLVER_OWNED_OPTIONS,

@@ -106,33 +106,83 @@ impl MuStrategy {
 }
 
 /// Sparse symmetric indefinite linear solver (`linear_solver`). Debian's Ipopt ships MUMPS
-/// only; the HSL names are here for builds that have them, and Ipopt rejects them otherwise.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// only; the HSL names are here for builds or machines that have them (Ipopt rejects them
+/// otherwise), and [`RustLdl`](Self::RustLdl) is this crate's own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum LinearSolver {
-    /// MUMPS (sequential in Debian's build).
+    /// MUMPS (sequential in Debian's build); Ipopt's default there.
     Mumps,
-    /// HSL MA27.
-    Ma27,
-    /// HSL MA57.
+    /// This crate's sparse LDLᵀ ([`ldl::SparseLdl`](super::ldl::SparseLdl), on faer),
+    /// registered in the MA27 slot of Ipopt's HSL loader: Ipopt runs with `linear_solver
+    /// ma27` (its log says "ma27") and needs no HSL library. Because the slot is taken,
+    /// `ma27` in this crate always means this solver, never HSL's MA27.
+    RustLdl,
+    /// HSL MA57 (from `libhsl.so`).
     Ma57,
-    /// HSL MA86.
+    /// HSL MA86 (from `libhsl.so`).
     Ma86,
-    /// HSL MA97.
+    /// HSL MA97 (from `libhsl.so`).
     Ma97,
     /// Pardiso.
     Pardiso,
 }
 
 impl LinearSolver {
-    fn as_str(self) -> &'static str {
+    /// Every variant, in declaration order.
+    pub const ALL: [LinearSolver; 6] = [
+        LinearSolver::Mumps,
+        LinearSolver::RustLdl,
+        LinearSolver::Ma57,
+        LinearSolver::Ma86,
+        LinearSolver::Ma97,
+        LinearSolver::Pardiso,
+    ];
+
+    /// The value of Ipopt's `linear_solver` option that selects it.
+    pub fn ipopt_name(self) -> &'static str {
         match self {
             LinearSolver::Mumps => "mumps",
-            LinearSolver::Ma27 => "ma27",
+            LinearSolver::RustLdl => "ma27",
             LinearSolver::Ma57 => "ma57",
             LinearSolver::Ma86 => "ma86",
             LinearSolver::Ma97 => "ma97",
             LinearSolver::Pardiso => "pardiso",
         }
+    }
+
+    /// The solver a `linear_solver` value selects (`ma27` is [`RustLdl`](Self::RustLdl)).
+    pub fn from_ipopt_name(name: &str) -> Option<LinearSolver> {
+        Self::ALL.into_iter().find(|s| s.ipopt_name() == name)
+    }
+
+    /// Its name on this crate's command lines and in reports: `mumps`, `rust-ldl`, `ma57`,
+    /// `ma86`, `ma97`, `pardiso`.
+    pub fn name(self) -> &'static str {
+        match self {
+            LinearSolver::RustLdl => "rust-ldl",
+            other => other.ipopt_name(),
+        }
+    }
+}
+
+impl std::fmt::Display for LinearSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for LinearSolver {
+    type Err = String;
+
+    /// Parses [`name`](Self::name) (`mumps`, `rust-ldl`, ...).
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|v| v.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|v| v.name()).collect();
+                format!("unknown linear solver `{s}` (one of {})", names.join(", "))
+            })
     }
 }
 
@@ -316,7 +366,18 @@ impl IpoptOptions {
 
     /// Linear solver (`linear_solver`).
     pub fn linear_solver(self, v: LinearSolver) -> Self {
-        self.with("linear_solver", v.as_str())
+        self.with("linear_solver", v.ipopt_name())
+    }
+
+    /// The linear solver these options select: the `linear_solver` option if it names one
+    /// of [`LinearSolver`], MUMPS (Debian's Ipopt default) when it is unset, `None` for a
+    /// value this crate does not know (which Ipopt rejects at solve time).
+    pub fn selected_linear_solver(&self) -> Option<LinearSolver> {
+        match self.get("linear_solver") {
+            None => Some(LinearSolver::Mumps),
+            Some(OptionValue::Str(s)) => LinearSolver::from_ipopt_name(s),
+            Some(_) => None,
+        }
     }
 
     /// Exact or quasi-Newton Hessian (`hessian_approximation`).
@@ -438,6 +499,32 @@ mod tests {
         );
         assert_eq!(o.get("linear_solver"), Some(&"mumps".into()));
         assert_eq!(o.get("max_iter"), Some(&OptionValue::Int(i32::MAX)));
+    }
+
+    #[test]
+    fn linear_solver_names_round_trip_and_ma27_is_ours() {
+        for s in LinearSolver::ALL {
+            assert_eq!(LinearSolver::from_ipopt_name(s.ipopt_name()), Some(s));
+            assert_eq!(s.name().parse::<LinearSolver>(), Ok(s));
+            let o = IpoptOptions::new().linear_solver(s);
+            assert_eq!(o.selected_linear_solver(), Some(s));
+        }
+        assert_eq!(
+            LinearSolver::from_ipopt_name("ma27"),
+            Some(LinearSolver::RustLdl)
+        );
+        assert_eq!(
+            IpoptOptions::new().selected_linear_solver(),
+            Some(LinearSolver::Mumps)
+        );
+        assert_eq!(
+            IpoptOptions::new()
+                .with("linear_solver", "wsmp")
+                .selected_linear_solver(),
+            None
+        );
+        let e = "ma27".parse::<LinearSolver>().unwrap_err();
+        assert!(e.contains("rust-ldl"), "{e}");
     }
 
     #[test]

@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use super::SolveStatus;
+use super::{LdlStats, LinearSolver, SolveStatus};
 
 /// Which user callback an event came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -173,6 +173,12 @@ pub struct SolveStats {
     pub setup: Duration,
     /// Wall time of `IpoptSolve` (callbacks included).
     pub solve: Duration,
+    /// The linear solver Ipopt was asked to use (`None` for a `linear_solver` value this
+    /// crate does not know, and in a default-constructed value).
+    pub linear_solver: Option<LinearSolver>,
+    /// The work of this crate's LDLᵀ when it was the linear solver (zero otherwise): part
+    /// of [`ipopt_time`](Self::ipopt_time).
+    pub ldl: LdlStats,
 }
 
 impl SolveStats {

@@ -22,10 +22,11 @@ use std::time::{Duration, Instant};
 use ipopt_sys as ffi;
 
 use super::callbacks::{self, CallbackState, IterationCallback};
+use super::ldl::ma27::Session;
 use super::structure::{check_finite, check_len, Structure};
 use super::{
-    IpoptOptions, Nlp, OptionValue, Solution, SolveError, SolveStats, SolveStatus, StartPoint,
-    SOLVER_OWNED_OPTIONS,
+    IpoptOptions, LinearSolver, Nlp, OptionValue, Solution, SolveError, SolveStats, SolveStatus,
+    StartPoint, SOLVER_OWNED_OPTIONS,
 };
 
 /// The process-wide lock that serialises every Ipopt create, solve and free.
@@ -299,8 +300,12 @@ pub fn solve(
     let on_iteration = on_iteration.map(|f| f as &mut dyn FnMut(&_) -> bool);
     let mut state = CallbackState::new(nlp, &s, on_iteration, deadline);
 
+    let linear_solver = options.selected_linear_solver();
     let guard = ipopt_lock();
     let lock_wait = entered.elapsed();
+    // Declared before the handle, so dropped after FreeIpoptProblem on every path: the
+    // session owns the factors of this solve's MA27 calls and frees them at its end.
+    let mut ldl_session = (linear_solver == Some(LinearSolver::RustLdl)).then(Session::begin);
     // Sizes were checked to fit in i32 by Structure::from_nlp.
     let (n_i, m_i) = (n as i32, m as i32);
     let (nnz_j, nnz_h) = (s.jac_rows.len() as i32, s.hess_rows.len() as i32);
@@ -360,12 +365,21 @@ pub fn solve(
     };
     let solve_time = started.elapsed();
     drop(handle);
+    let (ldl, ldl_failure) = ldl_session
+        .take()
+        .map_or((Default::default(), None), Session::finish);
     drop(guard);
 
     if let Some(p) = state.panic.take() {
         return Err(SolveError::Panic {
             callback: p.callback,
             message: p.message,
+        });
+    }
+    if let Some(message) = ldl_failure {
+        return Err(SolveError::LinearSolver {
+            solver: LinearSolver::RustLdl,
+            message,
         });
     }
     Ok(Solution {
@@ -386,6 +400,8 @@ pub fn solve(
         stats: SolveStats {
             setup,
             solve: solve_time,
+            linear_solver,
+            ldl,
             ..state.stats
         },
     })

@@ -1,0 +1,644 @@
+//! The factorisation: a sparse LDLᵀ of a symmetric (indefinite) matrix given as triplets,
+//! on faer's sparse Cholesky machinery, with dynamic pivot regularisation, inertia,
+//! iterative refinement against the unregularised matrix, and a singularity test.
+//!
+//! # Why this shape
+//! Ipopt's KKT matrices have a zero diagonal block (the constraints) and entries up to
+//! ~1e14, and faer has no pivoting across supernodes. Without pivoting, a zero diagonal
+//! entry met first in the fill-reducing order stops an LDLᵀ at once. Dynamic
+//! regularisation *without* prescribed signs replaces a pivot `d` with `|d| ≤ ε` by `±δ`
+//! (the sign of `d`, `+` for zero): a constraint row eliminated before its primal
+//! neighbours gets `+δ`, the neighbour then gets `h − a²/δ < 0`, so the pair still
+//! counts one positive and one negative eigenvalue, the inertia Ipopt needs. (Prescribing
+//! the signs, `+` primal and `−` dual, forces legitimately negative primal pivots positive
+//! and was unusable.) The perturbed pivots cost accuracy, so every solve is refined
+//! against the matrix as given, and a factorisation whose perturbation changes the
+//! solution materially is reported singular (see [`SparseLdl::factorize`]).
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, supernodal::SupernodalLdltRef, CholeskySymbolicParams, LdltRef,
+    SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+use thiserror::Error;
+
+/// Which of faer's two numeric kernels to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Kernel {
+    /// faer's choice from the flop count of the symbolic factorisation.
+    #[default]
+    Auto,
+    /// Column by column (best for very sparse factors).
+    Simplicial,
+    /// Dense blocks of columns with the same pattern.
+    Supernodal,
+}
+
+/// Numerical settings of [`SparseLdl`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LdlSettings {
+    /// A pivot with `|d| ≤ epsilon` is regularised.
+    pub epsilon: f64,
+    /// A regularised pivot becomes `±delta` (the sign of `d`, `+` for zero).
+    pub delta: f64,
+    /// At most this many steps of iterative refinement per solve (0: none). A step is
+    /// taken only while the componentwise backward error is above
+    /// [`refinement_tolerance`](Self::refinement_tolerance) and was at least halved by the
+    /// previous step (LAPACK's `xSYRFS` rule).
+    pub max_refinement_steps: usize,
+    /// Componentwise backward error below which a solution is not refined.
+    pub refinement_tolerance: f64,
+    /// A factorisation is reported singular when one refinement step of a test solve
+    /// changes the solution by more than this fraction of its size (see
+    /// [`SparseLdl::factorize`]).
+    pub singular_ratio: f64,
+    /// Numeric kernel.
+    pub kernel: Kernel,
+}
+
+impl Default for LdlSettings {
+    /// ε 1e-12 and δ 1e-8: the values that gave MUMPS's inertia on every captured LBMPC
+    /// KKT matrix; up to ten refinement steps (each gains about the singularity ratio's
+    /// factor, and the halving rule stops a stagnating one), none below a backward error
+    /// of 4 ulps;
+    /// singular above a ratio of 0.5, i.e. when the smallest eigenvalue the
+    /// regularisation touched is about δ or less.
+    fn default() -> Self {
+        Self {
+            epsilon: 1e-12,
+            delta: 1e-8,
+            max_refinement_steps: 10,
+            refinement_tolerance: 4.0 * f64::EPSILON,
+            singular_ratio: 0.5,
+            kernel: Kernel::Auto,
+        }
+    }
+}
+
+/// Why a pattern cannot be analysed.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum AnalyseError {
+    /// The matrix has no rows.
+    #[error("the matrix has dimension 0")]
+    Empty,
+    /// `rows` and `cols` differ in length.
+    #[error("{rows} row indices but {cols} column indices")]
+    LengthMismatch {
+        /// Length of `rows`.
+        rows: usize,
+        /// Length of `cols`.
+        cols: usize,
+    },
+    /// An entry lies outside the n × n matrix.
+    #[error("entry {entry} at ({row}, {col}) is outside the {n} x {n} matrix")]
+    OutOfRange {
+        /// Position of the entry.
+        entry: usize,
+        /// Its row (0-based).
+        row: usize,
+        /// Its column (0-based).
+        col: usize,
+        /// Dimension.
+        n: usize,
+    },
+    /// More rows or entries than 32-bit indices can count.
+    #[error("{what} = {value} does not fit a 32-bit index")]
+    TooLarge {
+        /// "n" or "entries".
+        what: &'static str,
+        /// The size.
+        value: usize,
+    },
+    /// faer's symbolic factorisation failed (out of memory or index overflow).
+    #[error("symbolic factorisation: {0}")]
+    Symbolic(String),
+}
+
+/// Why a factorisation or solve did not produce a usable result.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum FactorError {
+    /// `values` (or the right-hand side) has the wrong length.
+    #[error("{what} has length {found}, expected {expected}")]
+    Length {
+        /// "values" or "rhs".
+        what: &'static str,
+        /// Required length.
+        expected: usize,
+        /// Actual length.
+        found: usize,
+    },
+    /// A matrix entry is NaN or infinite.
+    #[error("entry {entry} is {value}")]
+    NonFinite {
+        /// Position of the triplet.
+        entry: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// The factorisation broke down (a pivot overflowed or became NaN).
+    #[error("pivot {pivot} is zero or not finite")]
+    Breakdown {
+        /// Position of the pivot in elimination order.
+        pivot: usize,
+    },
+    /// The matrix is singular, or so close to it that the regularised pivots change the
+    /// solution materially.
+    #[error("the matrix is numerically singular (refinement ratio {ratio:e})")]
+    Singular {
+        /// Size of the first refinement correction relative to the test solution (NaN
+        /// when the test solution was not finite).
+        ratio: f64,
+    },
+    /// `solve_in_place` before a successful `factorize`.
+    #[error("no valid factorisation to solve with")]
+    NotFactorized,
+}
+
+/// Signs of the eigenvalues of a factorised matrix (Sylvester: the signs of D).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Inertia {
+    /// Positive eigenvalues.
+    pub positive: usize,
+    /// Negative eigenvalues.
+    pub negative: usize,
+}
+
+/// Outcome of a successful [`SparseLdl::factorize`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Factorization {
+    /// Inertia of the factorised (regularised) matrix, that of the given one when it is
+    /// not singular.
+    pub inertia: Inertia,
+    /// Pivots replaced by ±δ.
+    pub regularized_pivots: usize,
+    /// The singularity test's ratio (0 when no pivot was regularised and the test was
+    /// skipped): below [`LdlSettings::singular_ratio`].
+    pub singularity_ratio: f64,
+}
+
+/// Outcome of a [`SparseLdl::solve_in_place`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SolveInfo {
+    /// Refinement steps taken.
+    pub refinement_steps: usize,
+    /// Componentwise backward error `max_i |b − Ax|_i / (|A||x| + |b|)_i` of the returned
+    /// solution, against the matrix as given.
+    pub backward_error: f64,
+}
+
+/// A sparse symmetric LDLᵀ: [`analyse`](Self::analyse) a triplet pattern once,
+/// [`factorize`](Self::factorize) values in that pattern as often as needed, and
+/// [`solve_in_place`](Self::solve_in_place) with the latest factors. All buffers are
+/// allocated by `analyse`; factorising and solving allocate nothing.
+///
+/// Triplets may be in either triangle (an entry (i, j) stands for (j, i) too), repeat
+/// (values are summed) and hold explicit zeros.
+pub struct SparseLdl {
+    n: usize,
+    settings: LdlSettings,
+    /// For each triplet, its position in the lower-triangle CSC arrays.
+    slot: Vec<u32>,
+    col_ptr: Vec<u32>,
+    row_idx: Vec<u32>,
+    /// The matrix as given, summed into the CSC pattern (lower triangle).
+    values: Vec<f64>,
+    symbolic: SymbolicCholesky<u32>,
+    l_values: Vec<f64>,
+    factor_mem: MemBuffer,
+    solve_mem: MemBuffer,
+    /// Work vectors of length n: right-hand side copy, residual, |A||x| + |b|, previous x.
+    b: Vec<f64>,
+    r: Vec<f64>,
+    t: Vec<f64>,
+    prev: Vec<f64>,
+    factorization: Option<Factorization>,
+}
+
+impl std::fmt::Debug for SparseLdl {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SparseLdl")
+            .field("n", &self.n)
+            .field("entries", &self.slot.len())
+            .field("pattern_nnz", &self.row_idx.len())
+            .field("factor_nnz", &self.l_values.len())
+            .field("factorization", &self.factorization)
+            .finish_non_exhaustive()
+    }
+}
+
+impl SparseLdl {
+    /// Symbolic analysis of the n × n pattern `(rows[k], cols[k])` (0-based): the AMD
+    /// ordering, the elimination tree and the factor's structure, and every buffer.
+    pub fn analyse(
+        n: usize,
+        rows: &[usize],
+        cols: &[usize],
+        settings: LdlSettings,
+    ) -> Result<Self, AnalyseError> {
+        if n == 0 {
+            return Err(AnalyseError::Empty);
+        }
+        if rows.len() != cols.len() {
+            return Err(AnalyseError::LengthMismatch {
+                rows: rows.len(),
+                cols: cols.len(),
+            });
+        }
+        let fits = |what, value: usize| {
+            u32::try_from(value)
+                .map(|_| ())
+                .map_err(|_| AnalyseError::TooLarge { what, value })
+        };
+        fits("n", n)?;
+        // Every diagonal entry is added, so that a structurally missing one is a zero.
+        fits("entries", rows.len() + n)?;
+        // (column, row, triplet) of the lower triangle; the diagonal under u32::MAX.
+        let mut keys: Vec<(u32, u32, u32)> = Vec::with_capacity(rows.len() + n);
+        for (k, (&r, &c)) in rows.iter().zip(cols).enumerate() {
+            if r >= n || c >= n {
+                return Err(AnalyseError::OutOfRange {
+                    entry: k,
+                    row: r,
+                    col: c,
+                    n,
+                });
+            }
+            // Checked above: n, and so r, c and k, fit in u32.
+            keys.push((r.min(c) as u32, r.max(c) as u32, k as u32));
+        }
+        keys.extend((0..n as u32).map(|j| (j, j, u32::MAX)));
+        keys.sort_unstable();
+
+        let mut slot = vec![0u32; rows.len()];
+        let mut col_ptr = vec![0u32; n + 1];
+        let mut row_idx: Vec<u32> = Vec::with_capacity(keys.len());
+        let mut last = None;
+        for &(c, r, k) in &keys {
+            if last != Some((c, r)) {
+                row_idx.push(r);
+                col_ptr[c as usize + 1] += 1;
+                last = Some((c, r));
+            }
+            if k != u32::MAX {
+                slot[k as usize] = (row_idx.len() - 1) as u32;
+            }
+        }
+        for j in 0..n {
+            col_ptr[j + 1] += col_ptr[j];
+        }
+        drop(keys);
+
+        let pattern = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: match settings.kernel {
+                Kernel::Auto => SupernodalThreshold::AUTO,
+                Kernel::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
+                Kernel::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
+            },
+            ..Default::default()
+        };
+        let symbolic =
+            factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Amd, params)
+                .map_err(|e| AnalyseError::Symbolic(format!("{e:?}")))?;
+        let factor_mem = MemBuffer::new(
+            symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+        );
+        let solve_mem = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+        let nnz = row_idx.len();
+        Ok(Self {
+            n,
+            settings,
+            slot,
+            col_ptr,
+            row_idx,
+            values: vec![0.0; nnz],
+            l_values: vec![0.0; symbolic.len_val()],
+            symbolic,
+            factor_mem,
+            solve_mem,
+            b: vec![0.0; n],
+            r: vec![0.0; n],
+            t: vec![0.0; n],
+            prev: vec![0.0; n],
+            factorization: None,
+        })
+    }
+
+    /// Dimension n.
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
+    /// Number of triplets the pattern was given with (the length `factorize` expects).
+    pub fn entries(&self) -> usize {
+        self.slot.len()
+    }
+
+    /// Stored entries of the factor L (and D).
+    pub fn factor_nnz(&self) -> usize {
+        self.l_values.len()
+    }
+
+    /// Whether faer chose (or was told to use) the supernodal kernel.
+    pub fn is_supernodal(&self) -> bool {
+        matches!(self.symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_))
+    }
+
+    /// The settings in force.
+    pub fn settings(&self) -> &LdlSettings {
+        &self.settings
+    }
+
+    /// The settings, to change them between factorisations (the kernel is fixed by
+    /// `analyse`).
+    pub fn settings_mut(&mut self) -> &mut LdlSettings {
+        &mut self.settings
+    }
+
+    /// The last successful factorisation, if the factors are valid.
+    pub fn factorization(&self) -> Option<&Factorization> {
+        self.factorization.as_ref()
+    }
+
+    /// Factorises the matrix with triplet values `values` (one per analysed triplet).
+    ///
+    /// When a pivot was regularised, a test solve checks that the perturbation did not
+    /// change the matrix materially: with a fixed right-hand side b, x₀ = (LDLᵀ)⁻¹b and
+    /// one refinement correction d = (LDLᵀ)⁻¹(b − A x₀). For a regular A the correction
+    /// is tiny (rounding and δ-sized); for a singular A the regularised pivots stand in
+    /// for a zero eigenvalue, x₀ grows like 1/δ along its eigenvector and so does every
+    /// correction, ‖d‖ ≈ ‖x₀‖. A ratio ‖d‖∞/‖x₀‖∞ above
+    /// [`LdlSettings::singular_ratio`] is [`FactorError::Singular`].
+    pub fn factorize(&mut self, values: &[f64]) -> Result<Factorization, FactorError> {
+        self.factorization = None;
+        if values.len() != self.slot.len() {
+            return Err(FactorError::Length {
+                what: "values",
+                expected: self.slot.len(),
+                found: values.len(),
+            });
+        }
+        if let Some((entry, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(FactorError::NonFinite { entry, value });
+        }
+        self.values.fill(0.0);
+        for (&s, &v) in self.slot.iter().zip(values) {
+            self.values[s as usize] += v;
+        }
+        let (eps, delta) = (self.settings.epsilon, self.settings.delta);
+        {
+            // SAFETY (of the unchecked view): col_ptr and row_idx were built by `analyse`
+            // and checked by `new_checked` there; neither has changed since.
+            let pattern = unsafe {
+                SymbolicSparseColMatRef::new_unchecked(
+                    self.n,
+                    self.n,
+                    &self.col_ptr,
+                    None,
+                    &self.row_idx,
+                )
+            };
+            let a = SparseColMatRef::new(pattern, &self.values);
+            let regularization = LdltRegularization {
+                dynamic_regularization_signs: None,
+                dynamic_regularization_delta: delta,
+                dynamic_regularization_epsilon: eps,
+            };
+            let stack = MemStack::new(&mut self.factor_mem);
+            if let Err(e) = self.symbolic.factorize_numeric_ldlt(
+                &mut self.l_values,
+                a,
+                Side::Lower,
+                regularization,
+                Par::Seq,
+                stack,
+                Default::default(),
+            ) {
+                let faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index } = e;
+                return Err(FactorError::Breakdown { pivot: index });
+            }
+        }
+        let mut inertia = Inertia::default();
+        let mut regularized = 0;
+        let mut breakdown = None;
+        self.for_each_pivot(|k, d| {
+            if d > 0.0 {
+                inertia.positive += 1;
+            } else if d < 0.0 {
+                inertia.negative += 1;
+            } else if breakdown.is_none() {
+                breakdown = Some(k);
+            }
+            if !d.is_finite() && breakdown.is_none() {
+                breakdown = Some(k);
+            }
+            if d.abs() == delta {
+                regularized += 1;
+            }
+        });
+        if let Some(pivot) = breakdown {
+            return Err(FactorError::Breakdown { pivot });
+        }
+        let mut f = Factorization {
+            inertia,
+            regularized_pivots: regularized,
+            singularity_ratio: 0.0,
+        };
+        if regularized > 0 {
+            let ratio = self.singularity_ratio();
+            f.singularity_ratio = ratio;
+            // NaN (a non-finite test solution) is singular too.
+            if !(ratio <= self.settings.singular_ratio) {
+                return Err(FactorError::Singular { ratio });
+            }
+        }
+        self.factorization = Some(f);
+        Ok(f)
+    }
+
+    /// Calls `f(k, d_k)` for every pivot, in elimination order.
+    fn for_each_pivot(&self, mut f: impl FnMut(usize, f64)) {
+        match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Simplicial(s) => {
+                // faer's simplicial LDLᵀ keeps d_j as the first entry of column j.
+                let col_ptr = s.col_ptr();
+                for j in 0..self.n {
+                    f(j, self.l_values[col_ptr[j] as usize]);
+                }
+            }
+            SymbolicCholeskyRaw::Supernodal(s) => {
+                // ... and the supernodal one on the diagonal of each supernode's block.
+                let l = SupernodalLdltRef::new(s, &self.l_values);
+                let mut k = 0;
+                for sn in 0..s.n_supernodes() {
+                    let block = l.supernode(sn).val();
+                    for i in 0..block.ncols() {
+                        f(k, block[(i, i)]);
+                        k += 1;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The ratio of [`factorize`](Self::factorize)'s singularity test.
+    fn singularity_ratio(&mut self) -> f64 {
+        // A fixed right-hand side with entries of both signs in [0.5, 1.5), so that it has
+        // a component along any null vector (a constant vector could miss one).
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        for v in self.b.iter_mut() {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            *v = if state & 1 == 0 { 0.5 + u } else { -0.5 - u };
+        }
+        let mut x = std::mem::take(&mut self.prev);
+        x.copy_from_slice(&self.b);
+        self.raw_solve(&mut x);
+        residual(
+            &self.col_ptr,
+            &self.row_idx,
+            &self.values,
+            &x,
+            &self.b,
+            &mut self.r,
+            &mut self.t,
+        );
+        let mut d = std::mem::take(&mut self.r);
+        self.raw_solve(&mut d);
+        let ratio = inf_norm(&d) / inf_norm(&x);
+        self.r = d;
+        self.prev = x;
+        ratio
+    }
+
+    /// x ← (LDLᵀ)⁻¹ x with the current factors, no refinement.
+    fn raw_solve(&mut self, x: &mut [f64]) {
+        let l = LdltRef::new(&self.symbolic, &self.l_values);
+        let stack = MemStack::new(&mut self.solve_mem);
+        l.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(x, self.n, 1),
+            Par::Seq,
+            stack,
+        );
+    }
+
+    /// Solves A x = rhs in place with the factors of the last successful `factorize`,
+    /// refining against A as given (see [`LdlSettings::max_refinement_steps`]).
+    pub fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<SolveInfo, FactorError> {
+        if self.factorization.is_none() {
+            return Err(FactorError::NotFactorized);
+        }
+        if rhs.len() != self.n {
+            return Err(FactorError::Length {
+                what: "rhs",
+                expected: self.n,
+                found: rhs.len(),
+            });
+        }
+        self.b.copy_from_slice(rhs);
+        self.raw_solve(rhs);
+        let mut berr = residual(
+            &self.col_ptr,
+            &self.row_idx,
+            &self.values,
+            rhs,
+            &self.b,
+            &mut self.r,
+            &mut self.t,
+        );
+        let mut steps = 0;
+        while steps < self.settings.max_refinement_steps
+            && berr > self.settings.refinement_tolerance
+        {
+            self.prev.copy_from_slice(rhs);
+            let mut d = std::mem::take(&mut self.r);
+            self.raw_solve(&mut d);
+            for (x, d) in rhs.iter_mut().zip(&d) {
+                *x += d;
+            }
+            self.r = d;
+            steps += 1;
+            let next = residual(
+                &self.col_ptr,
+                &self.row_idx,
+                &self.values,
+                rhs,
+                &self.b,
+                &mut self.r,
+                &mut self.t,
+            );
+            // A step that did not help is undone; one that did not halve the error ends
+            // the refinement (LAPACK's rule).
+            if !(next < berr) {
+                rhs.copy_from_slice(&self.prev);
+                break;
+            }
+            let halved = next <= 0.5 * berr;
+            berr = next;
+            if !halved {
+                break;
+            }
+        }
+        Ok(SolveInfo {
+            refinement_steps: steps,
+            backward_error: berr,
+        })
+    }
+}
+
+/// The larger of `m` and `e`, NaN if either is (`f64::max` would drop a NaN).
+fn nan_max(m: f64, e: f64) -> f64 {
+    if e.is_nan() || e > m {
+        e
+    } else {
+        m
+    }
+}
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| nan_max(m, x.abs()))
+}
+
+/// r = b − A x for the symmetric A stored as its lower triangle, and the componentwise
+/// backward error max_i |r_i| / (|A||x| + |b|)_i (rows where that sum is 0 have r_i = 0
+/// exactly and are skipped; NaN if anything is not finite). `t` is workspace.
+fn residual(
+    col_ptr: &[u32],
+    row_idx: &[u32],
+    values: &[f64],
+    x: &[f64],
+    b: &[f64],
+    r: &mut [f64],
+    t: &mut [f64],
+) -> f64 {
+    r.copy_from_slice(b);
+    for (t, b) in t.iter_mut().zip(b) {
+        *t = b.abs();
+    }
+    for j in 0..x.len() {
+        let (start, end) = (col_ptr[j] as usize, col_ptr[j + 1] as usize);
+        let xj = x[j];
+        for (&i, &v) in row_idx[start..end].iter().zip(&values[start..end]) {
+            let i = i as usize;
+            let p = v * xj;
+            r[i] -= p;
+            t[i] += p.abs();
+            if i != j {
+                let q = v * x[i];
+                r[j] -= q;
+                t[j] += q.abs();
+            }
+        }
+    }
+    r.iter()
+        .zip(t.iter())
+        .filter(|(_, &t)| t != 0.0)
+        .fold(0.0, |m, (r, t)| nan_max(m, r.abs() / t))
+}
