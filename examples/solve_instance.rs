@@ -1,14 +1,17 @@
 //! Solves one MPC problem instance written by a run (`--dump-instances`) or by hand.
 //!
 //! cargo run --release --example solve_instance -- FILE.json [--repeat R] [--warm]
-//!     [--check-derivatives] [--option NAME=VALUE]...
+//!     [--check-derivatives] [--linear-solver mumps|rust-ldl] [--option NAME=VALUE]...
 //!
 //! Prints the objective, status, iterations and the median wall time over R solves; with
 //! `--warm` it starts from the instance's recorded warm start (if any); with
 //! `--check-derivatives` it also checks the NLP's derivatives at the starting point with our
 //! finite differences and with Ipopt's derivative checker, and prints the error counts;
 //! `--option` sets an Ipopt option on top of the instance's own (an integer, a number or a
-//! string, e.g. `--option print_level=5 --option print_timing_statistics=yes`).
+//! string, e.g. `--option print_level=5 --option print_timing_statistics=yes`);
+//! `--linear-solver` picks Ipopt's linear solver over the instance's own (and over an
+//! `--option linear_solver=...`): `mumps`, or `rust-ldl`, this crate's LDLᵀ, whose work
+//! (factorisations, regularised pivots, time) is printed too.
 //!
 //! Exit codes: 0 success (whatever Ipopt's status), 1 a failure while solving or checking,
 //! 2 bad input (flags, an unreadable, malformed or inconsistent instance file).
@@ -16,7 +19,9 @@
 use std::process::ExitCode;
 
 use lbmpc::mpc::{InstanceError, MpcInstance};
-use lbmpc::nlp::{check_derivatives, DerivativeTestOrder, FdSettings, Nlp, OptionValue};
+use lbmpc::nlp::{
+    check_derivatives, DerivativeTestOrder, FdSettings, LinearSolver, Nlp, OptionValue,
+};
 
 struct Args {
     file: String,
@@ -24,6 +29,7 @@ struct Args {
     warm: bool,
     check: bool,
     options: Vec<(String, OptionValue)>,
+    linear_solver: Option<LinearSolver>,
 }
 
 fn parse() -> Result<Args, String> {
@@ -34,6 +40,7 @@ fn parse() -> Result<Args, String> {
         warm: false,
         check: false,
         options: Vec::new(),
+        linear_solver: None,
     };
     while let Some(arg) = it.next() {
         match arg.as_str() {
@@ -51,6 +58,10 @@ fn parse() -> Result<Args, String> {
                 let v = it.next().ok_or("--option needs NAME=VALUE")?;
                 a.options
                     .push(OptionValue::parse_assignment(&v).map_err(|e| format!("--option: {e}"))?);
+            }
+            "--linear-solver" => {
+                let v = it.next().ok_or("--linear-solver needs a name")?;
+                a.linear_solver = Some(v.parse().map_err(|e| format!("--linear-solver: {e}"))?);
             }
             "-h" | "--help" => return Err(String::new()),
             s if s.starts_with('-') => return Err(format!("unknown option `{s}`")),
@@ -73,7 +84,7 @@ fn main() -> ExitCode {
             }
             eprintln!(
                 "usage: solve_instance FILE.json [--repeat R] [--warm] [--check-derivatives] \
-                 [--option NAME=VALUE]..."
+                 [--linear-solver mumps|rust-ldl] [--option NAME=VALUE]..."
             );
             return ExitCode::from(2);
         }
@@ -81,6 +92,9 @@ fn main() -> ExitCode {
     let inst = match MpcInstance::read(&args.file) {
         Ok(mut i) => {
             i.settings.ipopt.set_all(&args.options);
+            if let Some(ls) = args.linear_solver {
+                i.settings.ipopt.set("linear_solver", ls.ipopt_name());
+            }
             // Checked against Ipopt's registry now, so that a bad name, type or value is
             // bad input (exit 2), not a failed solve.
             if let Err(e) = lbmpc::nlp::validate_options(&i.settings.ipopt) {
@@ -141,6 +155,38 @@ fn run(args: &Args, inst: &MpcInstance) -> Result<(), Box<dyn std::error::Error>
         times.len(),
         if step.warm { ", warm" } else { ", cold" }
     );
+    let linear = inst.settings.ipopt.selected_linear_solver();
+    match (linear, &step.stats) {
+        (Some(LinearSolver::RustLdl), Some(stats)) => {
+            let l = &stats.ldl;
+            let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+            println!(
+                "linear solver rust-ldl (last solve): {} analyses, {} factorisations ({} \
+                 singular), {} solves (+{} refinement steps), {:.0} regularised pivots per \
+                 factorisation of n = {}, factor nnz {}",
+                l.analyses,
+                l.factorizations,
+                l.singular,
+                l.solves,
+                l.refinement_steps,
+                l.regularized_pivots as f64 / l.factorizations.max(1) as f64,
+                l.max_dim,
+                l.max_factor_nnz
+            );
+            println!(
+                "              time analyse {:.2} ms, factorise {:.2} ms, solve {:.2} ms of \
+                 Ipopt's {:.2} ms; max backward error {:.1e}, max singularity ratio {:.1e}",
+                ms(l.analyse_time),
+                ms(l.factor_time),
+                ms(l.solve_time),
+                ms(stats.ipopt_time()),
+                l.max_backward_error,
+                l.max_singularity_ratio
+            );
+        }
+        (Some(ls), _) => println!("linear solver {ls}"),
+        (None, _) => println!("linear solver (unknown to this crate)"),
+    }
     if let Some(s) = &inst.solution {
         println!(
             "recorded      objective {:.9}, {} iterations, {}",

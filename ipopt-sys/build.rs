@@ -60,15 +60,14 @@ fn main() {
         builder = builder.clang_arg(format!("-I{}", inc.display()));
     }
     builder = builder.clang_arg("-I/usr/include/coin");
-    let bindings = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        builder.generate()
-    })) {
-        Ok(Ok(b)) => b,
-        Ok(Err(e)) => panic!(
+    let bindings =
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| builder.generate())) {
+            Ok(Ok(b)) => b,
+            Ok(Err(e)) => panic!(
             "ipopt-sys: bindgen failed on coin/IpStdCInterface.h or coin/HSLLoader.h ({e}); {HELP}"
         ),
-        Err(_) => panic!("ipopt-sys: bindgen could not load libclang; {HELP}"),
-    };
+            Err(_) => panic!("ipopt-sys: bindgen could not load libclang; {HELP}"),
+        };
     let out = PathBuf::from(env::var("OUT_DIR").expect("OUT_DIR set by cargo"));
     bindings
         .write_to_file(out.join("bindings.rs"))

@@ -113,7 +113,7 @@ fn backward_error(a: &DMatrix<f64>, x: &[f64], b: &[f64]) -> f64 {
 fn kkt(n: usize, m: usize, sigma_max: f64, negative_curvature: usize, seed: u64) -> Triplets {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut t = Triplets::new(n + m);
-    let mut push = |t: &mut Triplets, i: usize, j: usize, v: f64, rng: &mut ChaCha8Rng| {
+    let push = |t: &mut Triplets, i: usize, j: usize, v: f64, rng: &mut ChaCha8Rng| {
         if rng.random_bool(0.5) {
             t.push(i, j, v)
         } else {
@@ -329,9 +329,13 @@ fn singular_matrices_are_reported_singular() {
         for kernel in [Kernel::Simplicial, Kernel::Supernodal] {
             let mut ldl = t.analyse(kernel);
             match ldl.factorize(&t.vals) {
-                Err(FactorError::Singular { ratio }) => {
-                    assert!(!(ratio <= 0.5), "{name}: ratio {ratio}")
-                }
+                Err(FactorError::Singular {
+                    ratio,
+                    backward_error,
+                }) => assert!(
+                    !(ratio <= 0.5 && backward_error <= 1e-10),
+                    "{name}: ratio {ratio}, backward error {backward_error}"
+                ),
                 other => panic!("{name}, {kernel:?}: {other:?}"),
             }
             assert!(ldl.factorization().is_none());
@@ -346,25 +350,17 @@ fn singular_matrices_are_reported_singular() {
 }
 
 #[test]
-fn an_eigenvalue_below_the_regularisation_scale_counts_as_singular() {
-    // [[1e14, 1], [1, 0]]: regular, with eigenvalue −1e-14 far below δ = 1e-8. Whichever
-    // pivot comes first, the factors cannot represent it (the zero pivot becomes +δ, and
-    // then 1e14 − 1/δ > 0: both positive); the test solve shows it, and the matrix is
-    // reported singular, as MA27 reports a pivot below its tolerance, so that Ipopt
-    // perturbs the system.
+fn an_eigenvalue_far_below_the_entries_survives_thanks_to_equilibration() {
+    // [[1e14, 1], [1, 0]]: regular, with eigenvalue −1e-14. Unscaled, whichever pivot
+    // came first the factors could not represent it (the zero pivot would become +δ and
+    // then 1e14 − 1/δ > 0: both positive); the symmetric equilibration brings the pair to
+    // O(1) entries first, so the factors are exact and the inertia right.
     let mut t = Triplets::new(2);
     t.push(0, 0, 1e14);
     t.push(1, 0, 1.0);
     t.push(1, 1, 0.0);
     assert!(t.dense().determinant() < 0.0, "one eigenvalue of each sign");
     let mut ldl = t.analyse(Kernel::Auto);
-    match ldl.factorize(&t.vals) {
-        Err(FactorError::Singular { ratio }) => assert!(ratio > 0.5, "{ratio}"),
-        other => panic!("{other:?}"),
-    }
-    // With a constraint regularisation like Ipopt's δ_c (−1e-10 on the zero block) the
-    // same matrix factorises with the right inertia.
-    t.vals[2] = -1e-10;
     let f = ldl.factorize(&t.vals).expect("regular");
     assert_eq!(
         f.inertia,
@@ -373,6 +369,12 @@ fn an_eigenvalue_below_the_regularisation_scale_counts_as_singular() {
             negative: 1
         }
     );
+    let mut x = vec![1.0, 1.0];
+    let s = ldl.solve_in_place(&mut x).expect("solve");
+    // x = (1, 1 − 1e14).
+    assert!(s.backward_error < 1e-15, "{s:?}");
+    assert!((x[0] - 1.0).abs() < 1e-15, "{x:?}");
+    assert!((x[1] - (1.0 - 1e14)).abs() < 1e-15 * 1e14, "{x:?}");
 }
 
 #[test]

@@ -54,8 +54,10 @@ pub struct LdlSettings {
     pub refinement_tolerance: f64,
     /// A factorisation is reported singular when one refinement step of a test solve
     /// changes the solution by more than this fraction of its size (see
-    /// [`SparseLdl::factorize`]).
+    /// [`SparseLdl::factorize`]) ...
     pub singular_ratio: f64,
+    /// ... or when the refined test solve ends with a larger componentwise backward error.
+    pub singular_backward_error: f64,
     /// Numeric kernel.
     pub kernel: Kernel,
 }
@@ -66,7 +68,9 @@ impl Default for LdlSettings {
     /// factor, and the halving rule stops a stagnating one), none below a backward error
     /// of 4 ulps;
     /// singular above a ratio of 0.5, i.e. when the smallest eigenvalue the
-    /// regularisation touched is about δ or less.
+    /// regularisation touched is about δ or less, or when refinement cannot bring the test
+    /// solve below a backward error of 1e-10 (Ipopt's `residual_ratio_max`), i.e. when
+    /// rounding in factors grown by the regularised pivots swamps the solution.
     fn default() -> Self {
         Self {
             epsilon: 1e-12,
@@ -74,6 +78,7 @@ impl Default for LdlSettings {
             max_refinement_steps: 10,
             refinement_tolerance: 4.0 * f64::EPSILON,
             singular_ratio: 0.5,
+            singular_backward_error: 1e-10,
             kernel: Kernel::Auto,
         }
     }
@@ -146,12 +151,14 @@ pub enum FactorError {
         pivot: usize,
     },
     /// The matrix is singular, or so close to it that the regularised pivots change the
-    /// solution materially.
-    #[error("the matrix is numerically singular (refinement ratio {ratio:e})")]
+    /// solution materially, or so ill-conditioned that refinement cannot repair them.
+    #[error("the matrix is numerically singular (refinement ratio {ratio:e}, backward error {backward_error:e})")]
     Singular {
         /// Size of the first refinement correction relative to the test solution (NaN
         /// when the test solution was not finite).
         ratio: f64,
+        /// Backward error the test solve's refinement reached.
+        backward_error: f64,
     },
     /// `solve_in_place` before a successful `factorize`.
     #[error("no valid factorisation to solve with")]
@@ -178,6 +185,9 @@ pub struct Factorization {
     /// The singularity test's ratio (0 when no pivot was regularised and the test was
     /// skipped): below [`LdlSettings::singular_ratio`].
     pub singularity_ratio: f64,
+    /// The backward error the test solve reached (0 when skipped): below
+    /// [`LdlSettings::singular_backward_error`].
+    pub test_backward_error: f64,
 }
 
 /// Outcome of a [`SparseLdl::solve_in_place`].
@@ -206,15 +216,20 @@ pub struct SparseLdl {
     row_idx: Vec<u32>,
     /// The matrix as given, summed into the CSC pattern (lower triangle).
     values: Vec<f64>,
+    /// The equilibrated matrix S A S that is factorised, and S.
+    scaled: Vec<f64>,
+    scale: Vec<f64>,
     symbolic: SymbolicCholesky<u32>,
     l_values: Vec<f64>,
     factor_mem: MemBuffer,
     solve_mem: MemBuffer,
-    /// Work vectors of length n: right-hand side copy, residual, |A||x| + |b|, previous x.
+    /// Work vectors of length n: right-hand side copy, residual, |A||x| + |b|, previous x,
+    /// the singularity test's solution.
     b: Vec<f64>,
     r: Vec<f64>,
     t: Vec<f64>,
     prev: Vec<f64>,
+    x: Vec<f64>,
     factorization: Option<Factorization>,
 }
 
@@ -316,6 +331,8 @@ impl SparseLdl {
             col_ptr,
             row_idx,
             values: vec![0.0; nnz],
+            scaled: vec![0.0; nnz],
+            scale: vec![1.0; n],
             l_values: vec![0.0; symbolic.len_val()],
             symbolic,
             factor_mem,
@@ -324,6 +341,7 @@ impl SparseLdl {
             r: vec![0.0; n],
             t: vec![0.0; n],
             prev: vec![0.0; n],
+            x: vec![0.0; n],
             factorization: None,
         })
     }
@@ -372,7 +390,11 @@ impl SparseLdl {
     /// is tiny (rounding and δ-sized); for a singular A the regularised pivots stand in
     /// for a zero eigenvalue, x₀ grows like 1/δ along its eigenvector and so does every
     /// correction, ‖d‖ ≈ ‖x₀‖. A ratio ‖d‖∞/‖x₀‖∞ above
-    /// [`LdlSettings::singular_ratio`] is [`FactorError::Singular`].
+    /// [`LdlSettings::singular_ratio`] is [`FactorError::Singular`], and so is a test
+    /// solve that refinement cannot bring below
+    /// [`LdlSettings::singular_backward_error`] (on late interior-point iterations the
+    /// regularised pivots can grow the factors until rounding swamps the solution). The
+    /// test costs one refined solve per factorisation.
     pub fn factorize(&mut self, values: &[f64]) -> Result<Factorization, FactorError> {
         self.factorization = None;
         if values.len() != self.slot.len() {
@@ -389,6 +411,7 @@ impl SparseLdl {
         for (&s, &v) in self.slot.iter().zip(values) {
             self.values[s as usize] += v;
         }
+        self.equilibrate();
         let (eps, delta) = (self.settings.epsilon, self.settings.delta);
         {
             // SAFETY (of the unchecked view): col_ptr and row_idx were built by `analyse`
@@ -402,7 +425,7 @@ impl SparseLdl {
                     &self.row_idx,
                 )
             };
-            let a = SparseColMatRef::new(pattern, &self.values);
+            let a = SparseColMatRef::new(pattern, &self.scaled);
             let regularization = LdltRegularization {
                 dynamic_regularization_signs: None,
                 dynamic_regularization_delta: delta,
@@ -447,13 +470,20 @@ impl SparseLdl {
             inertia,
             regularized_pivots: regularized,
             singularity_ratio: 0.0,
+            test_backward_error: 0.0,
         };
         if regularized > 0 {
-            let ratio = self.singularity_ratio();
+            let (ratio, berr) = self.singularity_test();
             f.singularity_ratio = ratio;
+            f.test_backward_error = berr;
             // NaN (a non-finite test solution) is singular too.
-            if !(ratio <= self.settings.singular_ratio) {
-                return Err(FactorError::Singular { ratio });
+            if !(ratio <= self.settings.singular_ratio
+                && berr <= self.settings.singular_backward_error)
+            {
+                return Err(FactorError::Singular {
+                    ratio,
+                    backward_error: berr,
+                });
             }
         }
         self.factorization = Some(f);
@@ -465,9 +495,8 @@ impl SparseLdl {
         match self.symbolic.raw() {
             SymbolicCholeskyRaw::Simplicial(s) => {
                 // faer's simplicial LDLᵀ keeps d_j as the first entry of column j.
-                let col_ptr = s.col_ptr();
-                for j in 0..self.n {
-                    f(j, self.l_values[col_ptr[j] as usize]);
+                for (j, &start) in s.col_ptr()[..self.n].iter().enumerate() {
+                    f(j, self.l_values[start as usize]);
                 }
             }
             SymbolicCholeskyRaw::Supernodal(s) => {
@@ -485,8 +514,9 @@ impl SparseLdl {
         }
     }
 
-    /// The ratio of [`factorize`](Self::factorize)'s singularity test.
-    fn singularity_ratio(&mut self) -> f64 {
+    /// [`factorize`](Self::factorize)'s singularity test: the first correction's ratio
+    /// and the backward error the refinement reached.
+    fn singularity_test(&mut self) -> (f64, f64) {
         // A fixed right-hand side with entries of both signs in [0.5, 1.5), so that it has
         // a component along any null vector (a constant vector could miss one).
         let mut state = 0x9E37_79B9_7F4A_7C15u64;
@@ -497,28 +527,24 @@ impl SparseLdl {
             let u = (state >> 11) as f64 / (1u64 << 53) as f64;
             *v = if state & 1 == 0 { 0.5 + u } else { -0.5 - u };
         }
-        let mut x = std::mem::take(&mut self.prev);
+        let mut x = std::mem::take(&mut self.x);
         x.copy_from_slice(&self.b);
-        self.raw_solve(&mut x);
-        residual(
-            &self.col_ptr,
-            &self.row_idx,
-            &self.values,
-            &x,
-            &self.b,
-            &mut self.r,
-            &mut self.t,
-        );
-        let mut d = std::mem::take(&mut self.r);
-        self.raw_solve(&mut d);
-        let ratio = inf_norm(&d) / inf_norm(&x);
-        self.r = d;
-        self.prev = x;
-        ratio
+        // At least the default refinement, so that solves configured without refinement
+        // do not make every regularised factorisation singular.
+        let steps = self.settings.max_refinement_steps;
+        self.settings.max_refinement_steps = steps.max(LdlSettings::default().max_refinement_steps);
+        let (info, ratio) = self.solve_refined(&mut x);
+        self.settings.max_refinement_steps = steps;
+        self.x = x;
+        (ratio, info.backward_error)
     }
 
     /// x ← (LDLᵀ)⁻¹ x with the current factors, no refinement.
     fn raw_solve(&mut self, x: &mut [f64]) {
+        // A⁻¹ = S (SAS)⁻¹ S.
+        for (x, s) in x.iter_mut().zip(&self.scale) {
+            *x *= s;
+        }
         let l = LdltRef::new(&self.symbolic, &self.l_values);
         let stack = MemStack::new(&mut self.solve_mem);
         l.solve_in_place_with_conj(
@@ -527,6 +553,54 @@ impl SparseLdl {
             Par::Seq,
             stack,
         );
+        for (x, s) in x.iter_mut().zip(&self.scale) {
+            *x *= s;
+        }
+    }
+
+    /// Symmetric equilibration (Ruiz): S = diag(s) with every row of S A S of largest
+    /// entry about 1, into `scaled`. The regularisation's ε and δ are then relative to
+    /// the matrix rather than to entries that range over 1e-8…1e14: a constraint coupled
+    /// only to a variable with a barrier term of 1e14 has a true pivot of 1e-14 that δ
+    /// would swamp, but after scaling the pair is O(1). A congruence keeps the inertia,
+    /// and the componentwise backward error does not see the scaling.
+    fn equilibrate(&mut self) {
+        self.scale.fill(1.0);
+        self.scaled.copy_from_slice(&self.values);
+        for _ in 0..EQUILIBRATION_PASSES {
+            self.t.fill(0.0);
+            for j in 0..self.n {
+                let (start, end) = (self.col_ptr[j] as usize, self.col_ptr[j + 1] as usize);
+                for (&i, &v) in self.row_idx[start..end]
+                    .iter()
+                    .zip(&self.scaled[start..end])
+                {
+                    let (i, v) = (i as usize, v.abs());
+                    self.t[i] = self.t[i].max(v);
+                    self.t[j] = self.t[j].max(v);
+                }
+            }
+            let mut worst = 0.0f64;
+            for (r, t) in self.r.iter_mut().zip(&self.t) {
+                *r = if *t > 0.0 { 1.0 / t.sqrt() } else { 1.0 };
+                worst = worst.max((t.ln()).abs());
+            }
+            if worst < EQUILIBRATION_TOLERANCE.ln() {
+                break;
+            }
+            for (s, r) in self.scale.iter_mut().zip(&self.r) {
+                *s *= r;
+            }
+            for j in 0..self.n {
+                let (start, end) = (self.col_ptr[j] as usize, self.col_ptr[j + 1] as usize);
+                for (&i, v) in self.row_idx[start..end]
+                    .iter()
+                    .zip(&mut self.scaled[start..end])
+                {
+                    *v *= self.r[i as usize] * self.r[j];
+                }
+            }
+        }
     }
 
     /// Solves A x = rhs in place with the factors of the last successful `factorize`,
@@ -543,7 +617,15 @@ impl SparseLdl {
             });
         }
         self.b.copy_from_slice(rhs);
+        Ok(self.solve_refined(rhs).0)
+    }
+
+    /// x ← A⁻¹b with b in `self.b` and x a copy of it on entry, refined: the solve info
+    /// and the size of the first correction relative to the unrefined solution (0 without
+    /// one).
+    fn solve_refined(&mut self, rhs: &mut [f64]) -> (SolveInfo, f64) {
         self.raw_solve(rhs);
+        let mut first_ratio = 0.0;
         let mut berr = residual(
             &self.col_ptr,
             &self.row_idx,
@@ -560,6 +642,9 @@ impl SparseLdl {
             self.prev.copy_from_slice(rhs);
             let mut d = std::mem::take(&mut self.r);
             self.raw_solve(&mut d);
+            if steps == 0 {
+                first_ratio = inf_norm(&d) / inf_norm(rhs);
+            }
             for (x, d) in rhs.iter_mut().zip(&d) {
                 *x += d;
             }
@@ -576,7 +661,7 @@ impl SparseLdl {
             );
             // A step that did not help is undone; one that did not halve the error ends
             // the refinement (LAPACK's rule).
-            if !(next < berr) {
+            if next >= berr || next.is_nan() {
                 rhs.copy_from_slice(&self.prev);
                 break;
             }
@@ -586,10 +671,13 @@ impl SparseLdl {
                 break;
             }
         }
-        Ok(SolveInfo {
-            refinement_steps: steps,
-            backward_error: berr,
-        })
+        (
+            SolveInfo {
+                refinement_steps: steps,
+                backward_error: berr,
+            },
+            first_ratio,
+        )
     }
 }
 
@@ -601,6 +689,12 @@ fn nan_max(m: f64, e: f64) -> f64 {
         m
     }
 }
+
+/// At most this many passes of [`SparseLdl::equilibrate`]; each halves the logarithm of
+/// the rows' imbalance, so 1e14 comes to within a factor of 2 in about six.
+const EQUILIBRATION_PASSES: usize = 8;
+/// Equilibration stops once every row's largest entry is within this factor of 1.
+const EQUILIBRATION_TOLERANCE: f64 = 2.0;
 
 fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| nan_max(m, x.abs()))

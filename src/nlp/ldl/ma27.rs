@@ -79,6 +79,8 @@ pub struct LdlStats {
     pub regularized_pivots: usize,
     /// Largest singularity-test ratio among the factorisations accepted as regular.
     pub max_singularity_ratio: f64,
+    /// Largest backward error of the singularity test among the accepted factorisations.
+    pub max_test_backward_error: f64,
     /// Right-hand sides solved (`ma27cd` calls).
     pub solves: usize,
     /// Refinement steps, summed over the solves.
@@ -104,6 +106,7 @@ impl LdlStats {
         singular: 0,
         regularized_pivots: 0,
         max_singularity_ratio: 0.0,
+        max_test_backward_error: 0.0,
         solves: 0,
         refinement_steps: 0,
         max_backward_error: 0.0,
@@ -480,6 +483,8 @@ unsafe fn factorize(
         Ok(f) => {
             stats.regularized_pivots += f.regularized_pivots;
             stats.max_singularity_ratio = stats.max_singularity_ratio.max(f.singularity_ratio);
+            stats.max_test_backward_error =
+                stats.max_test_backward_error.max(f.test_backward_error);
             // SAFETY: INFO has 20 entries.
             unsafe {
                 let info = std::slice::from_raw_parts_mut(info, 20);
