@@ -150,9 +150,12 @@ impl LinearSolver {
         }
     }
 
-    /// The solver a `linear_solver` value selects (`ma27` is [`RustLdl`](Self::RustLdl)).
+    /// The solver a `linear_solver` value selects (`ma27` is [`RustLdl`](Self::RustLdl));
+    /// case-insensitive, as Ipopt reads string options.
     pub fn from_ipopt_name(name: &str) -> Option<LinearSolver> {
-        Self::ALL.into_iter().find(|s| s.ipopt_name() == name)
+        Self::ALL
+            .into_iter()
+            .find(|s| s.ipopt_name().eq_ignore_ascii_case(name))
     }
 
     /// Its name on this crate's command lines and in reports: `mumps`, `rust-ldl`, `ma57`,
@@ -509,10 +512,12 @@ mod tests {
             let o = IpoptOptions::new().linear_solver(s);
             assert_eq!(o.selected_linear_solver(), Some(s));
         }
-        assert_eq!(
-            LinearSolver::from_ipopt_name("ma27"),
-            Some(LinearSolver::RustLdl)
-        );
+        for name in ["ma27", "MA27", "Ma27"] {
+            assert_eq!(
+                LinearSolver::from_ipopt_name(name),
+                Some(LinearSolver::RustLdl)
+            );
+        }
         assert_eq!(
             IpoptOptions::new().selected_linear_solver(),
             Some(LinearSolver::Mumps)
