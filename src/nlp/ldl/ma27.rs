@@ -2,7 +2,7 @@
 //!
 //! Ipopt 3.11's `Ma27TSolverInterface` calls MA27 through the function pointers of its HSL
 //! loader, and its algorithm builder dlopens `libhsl.so` only when `LSL_isMA27available()`
-//! says those pointers are unset. [`Session::begin`] sets them to the `extern "C"`
+//! says those pointers are unset. `Session::begin` sets them to the `extern "C"`
 //! functions below, so `linear_solver ma27` runs this crate's LDLᵀ.
 //!
 //! # What Ipopt passes and reads
@@ -23,7 +23,7 @@
 //! of its last `ma27bd`. A new `ma27ad` with the `IKEEP` address of an existing slot means
 //! that slot's array was freed, so the slot is dead and is dropped. Nothing is written
 //! into Ipopt's arrays beyond the sizes it asks for (we ask for the smallest). Every solve
-//! that uses this solver runs inside one [`Session`] (under `IPOPT_LOCK`), which empties
+//! that uses this solver runs inside one `Session` (under `IPOPT_LOCK`), which empties
 //! the registry when it ends, after `FreeIpoptProblem`.
 //!
 //! # Failures
