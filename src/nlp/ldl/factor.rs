@@ -620,21 +620,27 @@ impl SparseLdl {
         Ok(self.solve_refined(rhs).0)
     }
 
+    /// The componentwise backward error of `x` for the matrix as given and `self.b`,
+    /// leaving the residual b − Ax in `self.r`.
+    fn backward_error(&mut self, x: &[f64]) -> f64 {
+        residual(
+            &self.col_ptr,
+            &self.row_idx,
+            &self.values,
+            x,
+            &self.b,
+            &mut self.r,
+            &mut self.t,
+        )
+    }
+
     /// x ← A⁻¹b with b in `self.b` and x a copy of it on entry, refined: the solve info
     /// and the size of the first correction relative to the unrefined solution (0 without
     /// one).
     fn solve_refined(&mut self, rhs: &mut [f64]) -> (SolveInfo, f64) {
         self.raw_solve(rhs);
         let mut first_ratio = 0.0;
-        let mut berr = residual(
-            &self.col_ptr,
-            &self.row_idx,
-            &self.values,
-            rhs,
-            &self.b,
-            &mut self.r,
-            &mut self.t,
-        );
+        let mut berr = self.backward_error(rhs);
         let mut steps = 0;
         while steps < self.settings.max_refinement_steps
             && berr > self.settings.refinement_tolerance
@@ -650,15 +656,7 @@ impl SparseLdl {
             }
             self.r = d;
             steps += 1;
-            let next = residual(
-                &self.col_ptr,
-                &self.row_idx,
-                &self.values,
-                rhs,
-                &self.b,
-                &mut self.r,
-                &mut self.t,
-            );
+            let next = self.backward_error(rhs);
             // A step that did not help is undone; one that did not halve the error ends
             // the refinement (LAPACK's rule).
             if next >= berr || next.is_nan() {
