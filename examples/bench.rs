@@ -3,14 +3,16 @@
 //! d, the MHE window M and the zone count n; the fleet figure.
 //!
 //! cargo run --release --example bench -- --instances DIR [--only defaults,scaling]
-//!     [--quick] [--repeat K] [--out FILE.json]
+//!     [--quick] [--repeat K] [--linear-solvers mumps,rust-ldl] [--out FILE.json]
 //!
 //! DIR holds `lbmpc-*.json` and `exmpc-*.json` MPC instances written by
 //! `paper_comparison --dump-instances DIR --every K` (see the README). The MHE solves come
 //! from an identification run (office5 plant, multisine excitation, random initial
 //! parameters) done here. "Solve" times are the wall time of `lbmpc::nlp::solve` (set-up
 //! plus `IpoptSolve`), split into our callbacks and the rest (Ipopt's own work); "step"
-//! adds loading the data and extracting the plan.
+//! adds loading the data and extracting the plan. Every section runs once per linear solver
+//! of `--linear-solvers` (default MUMPS, then this crate's LDLᵀ), and a side-by-side
+//! table of the medians and their ratio ends the run.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -27,7 +29,7 @@ use lbmpc::identification::{reference_params, warm_up, BuildingPlant, Identifica
 use lbmpc::mhe::{MheSettings, MovingHorizonEstimator};
 use lbmpc::model::{HvacModel, LearnedModel, LearnedModelSpec, MapForm};
 use lbmpc::mpc::{EconomicMpc, ModelKind, MpcInput, MpcInstance, MpcSettings, MpcStep};
-use lbmpc::nlp::{OptionValue, SolveStats};
+use lbmpc::nlp::{LinearSolver, OptionValue, SolveStats};
 use lbmpc::plant::SimulatorConfig;
 use lbmpc::transcription::{rk4_substeps, simulate};
 use lbmpc::weather::{Calendar, Weather};
@@ -61,6 +63,16 @@ struct Args {
     /// Zone counts of the n-scaling (generated buildings); default 5,10,20.
     #[arg(long, value_delimiter = ',')]
     zones: Vec<usize>,
+    /// Linear solvers to run every section with, one after the other (comma-separated);
+    /// with two or more a side-by-side table ends the run, with the ratio of the first
+    /// one's median to each other's.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "mumps,rust-ldl",
+        value_name = "NAMES"
+    )]
+    linear_solvers: Vec<LinearSolver>,
     /// Where to write the JSON report.
     #[arg(long, default_value = "results/bench.json")]
     out: PathBuf,
@@ -369,6 +381,31 @@ fn mpc_model_loop(
 struct Ctx {
     quick: bool,
     report: serde_json::Map<String, Value>,
+    /// Every row printed, and every fitted exponent, for the side-by-side table.
+    rows: Vec<Summary>,
+    exponents: Vec<(String, f64)>,
+}
+
+impl Ctx {
+    fn new(quick: bool) -> Self {
+        Self {
+            quick,
+            report: serde_json::Map::new(),
+            rows: Vec::new(),
+            exponents: Vec::new(),
+        }
+    }
+
+    fn row(&mut self, s: &Summary) {
+        print_row(s);
+        self.rows.push(s.clone());
+    }
+
+    /// Prints and records a fitted growth exponent.
+    fn exponent(&mut self, what: &str, value: f64) {
+        println!("growth exponent of {what}: {value:.2}");
+        self.exponents.push((what.to_string(), value));
+    }
 }
 
 fn read_adjusted(
@@ -400,6 +437,11 @@ fn mhe_settings(args: &Args, horizon: usize) -> MheSettings {
         horizon,
         ..MheSettings::default()
     };
+    // The pass's linear solver, also for the MHE, whose settings name MUMPS.
+    s.ipopt.set(
+        "linear_solver",
+        LinearSolver::default_for_process().ipopt_name(),
+    );
     s.ipopt.set_all(&args.ipopt);
     s
 }
@@ -443,18 +485,18 @@ fn defaults(
     if wants(args, "lbmpc") {
         let (c, w) = bench_instances(&lb, args.repeat, 1)?;
         rows.push(summarise("LBMPC MPC cold", &c));
-        print_row(rows.last().expect("row"));
+        ctx.row(rows.last().expect("row"));
         let s = summarise("LBMPC MPC warm", &w);
-        print_row(&s);
+        ctx.row(&s);
         rows.push(s.clone());
         lb_warm = Some(s);
     }
     if wants(args, "exmpc") {
         let (c, w) = bench_instances(&ex, args.repeat, 3)?;
         rows.push(summarise("EXMPC cold (every 3rd)", &c));
-        print_row(rows.last().expect("row"));
+        ctx.row(rows.last().expect("row"));
         rows.push(summarise("EXMPC warm", &w));
-        print_row(rows.last().expect("row"));
+        ctx.row(rows.last().expect("row"));
     }
     if !wants(args, "mhe") {
         ctx.report
@@ -472,9 +514,9 @@ fn defaults(
     )?;
     let mhe_warm = summarise("MHE warm (id. run, 2nd half)", &w);
     rows.push(mhe_warm.clone());
-    print_row(&mhe_warm);
+    ctx.row(&mhe_warm);
     rows.push(summarise("MHE cold (id. run, 2nd half)", &c));
-    print_row(rows.last().expect("row"));
+    ctx.row(rows.last().expect("row"));
     println!("({:.0} s)", started.elapsed().as_secs_f64());
     ctx.report
         .insert("defaults".into(), serde_json::to_value(&rows)?);
@@ -533,13 +575,13 @@ fn scaling(
             summarise(&format!("MPC N={n_h} cold"), &c),
             summarise(&format!("MPC N={n_h} warm"), &w),
         );
-        print_row(&sc);
-        print_row(&sw);
+        ctx.row(&sc);
+        ctx.row(&sw);
         pts.push((n_h as f64, sw.median_ms));
         rows.push(json!({"horizon": n_h, "cold": sc, "warm": sw}));
     }
     let exp_n = growth_exponent(&pts);
-    println!("growth exponent of the warm MPC solve time in N: {exp_n:.2}");
+    ctx.exponent("the warm MPC solve time in N", exp_n);
     out.insert(
         "mpc_horizon".into(),
         json!({"rows": rows, "exponent": exp_n}),
@@ -552,8 +594,8 @@ fn scaling(
             summarise(&format!("MPC d={d} cold"), &c),
             summarise(&format!("MPC d={d} warm"), &w),
         );
-        print_row(&sc);
-        print_row(&sw);
+        ctx.row(&sc);
+        ctx.row(&sw);
         rows.push(json!({"degree": d, "cold": sc, "warm": sw}));
     }
     out.insert("mpc_degree".into(), json!({"rows": rows}));
@@ -592,8 +634,8 @@ fn scaling(
             summarise(&format!("MPC n={n} cold"), &c),
             summarise(&format!("MPC n={n} warm"), &w),
         );
-        print_row(&sc);
-        print_row(&sw);
+        ctx.row(&sc);
+        ctx.row(&sw);
         pts.push((n as f64, sw.median_ms));
         pts_it.push((n as f64, sw.per_iteration_ms));
         if n == 20 {
@@ -603,9 +645,8 @@ fn scaling(
     }
     let exp_mpc_n = growth_exponent(&pts);
     let exp_mpc_n_it = growth_exponent(&pts_it);
-    println!(
-        "growth exponent in n of the warm MPC solve time: {exp_mpc_n:.2}, of the time per iteration: {exp_mpc_n_it:.2}"
-    );
+    ctx.exponent("the warm MPC solve time in n", exp_mpc_n);
+    ctx.exponent("the warm MPC time per iteration in n", exp_mpc_n_it);
     out.insert(
         "mpc_zones".into(),
         json!({"rows": rows, "exponent": exp_mpc_n, "exponent_per_iteration": exp_mpc_n_it, "note": "generated buildings, reference parameters"}),
@@ -632,12 +673,12 @@ fn scaling(
             true,
         )?;
         let sw = summarise(&format!("MHE M={m} warm"), &w);
-        print_row(&sw);
+        ctx.row(&sw);
         pts.push((m as f64, sw.median_ms));
         rows.push(json!({"window": m, "warm": sw}));
     }
     let exp_m = growth_exponent(&pts);
-    println!("growth exponent of the warm MHE solve time in M: {exp_m:.2}");
+    ctx.exponent("the warm MHE solve time in M", exp_m);
     out.insert(
         "mhe_window".into(),
         json!({"rows": rows, "exponent": exp_m}),
@@ -657,7 +698,7 @@ fn scaling(
             true,
         )?;
         let sw = summarise(&format!("MHE n={n} warm"), &w);
-        print_row(&sw);
+        ctx.row(&sw);
         pts.push((n as f64, sw.median_ms));
         if n == 20 {
             mhe20 = Some(sw.clone());
@@ -665,7 +706,7 @@ fn scaling(
         rows.push(json!({"zones": n, "warm": sw}));
     }
     let exp_mhe_n = growth_exponent(&pts);
-    println!("growth exponent of the warm MHE solve time in n: {exp_mhe_n:.2}");
+    ctx.exponent("the warm MHE solve time in n", exp_mhe_n);
     out.insert(
         "mhe_zones".into(),
         json!({"rows": rows, "exponent": exp_mhe_n}),
@@ -705,37 +746,52 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
             .into());
         }
     }
+    if args.linear_solvers.is_empty() {
+        return Err("--linear-solvers: name at least one".into());
+    }
     let started = Instant::now();
-    let mut ctx = Ctx {
-        quick: args.quick,
-        report: serde_json::Map::new(),
-    };
-    ctx.report.insert(
+    let mut report = serde_json::Map::new();
+    report.insert(
         "provenance".into(),
         serde_json::to_value(lbmpc::Provenance::current())?,
     );
-    ctx.report.insert(
+    report.insert(
         "command".into(),
         json!(std::env::args().collect::<Vec<_>>().join(" ")),
     );
-    let mut fleets = Vec::new();
-    if ["lbmpc", "exmpc", "mhe"].iter().any(|s| wants(args, s)) {
-        if let (Some(mpc), Some(mhe)) = defaults(args, &mut ctx)? {
-            fleets.push(("defaults (office5)", mpc, mhe));
+    let mut runs: Vec<(LinearSolver, Ctx)> = Vec::new();
+    for &ls in &args.linear_solvers {
+        // Every solve of this pass that names no linear solver (all, unless `--ipopt
+        // linear_solver=...`) uses `ls`.
+        ls.set_default();
+        println!("\n######## linear solver: {ls} ########");
+        let mut ctx = Ctx::new(args.quick);
+        let mut fleets = Vec::new();
+        if ["lbmpc", "exmpc", "mhe"].iter().any(|s| wants(args, s)) {
+            if let (Some(mpc), Some(mhe)) = defaults(args, &mut ctx)? {
+                fleets.push(("defaults (office5)", mpc, mhe));
+            }
         }
-    }
-    if wants(args, "scaling") {
-        if let Some((mpc, mhe)) = scaling(args, &mut ctx)? {
-            fleets.push(("n = 20", mpc, mhe));
+        if wants(args, "scaling") {
+            if let Some((mpc, mhe)) = scaling(args, &mut ctx)? {
+                fleets.push(("n = 20", mpc, mhe));
+            }
         }
+        if !fleets.is_empty() {
+            println!(
+                "\n== fleet ({ls}): buildings one core controls in real time at a 5-minute sample =="
+            );
+            let f: Vec<Value> = fleets.iter().map(|(l, a, b)| fleet(l, a, b)).collect();
+            ctx.report.insert("fleet".into(), Value::Array(f));
+        }
+        report.insert(ls.name().into(), Value::Object(ctx.report.clone()));
+        runs.push((ls, ctx));
     }
-    if !fleets.is_empty() {
-        println!("\n== fleet: buildings one core controls in real time at a 5-minute sample ==");
-        let f: Vec<Value> = fleets.iter().map(|(l, a, b)| fleet(l, a, b)).collect();
-        ctx.report.insert("fleet".into(), Value::Array(f));
+    if runs.len() > 1 {
+        report.insert("side_by_side".into(), side_by_side(&runs));
     }
     let total = started.elapsed().as_secs_f64();
-    ctx.report.insert("total_s".into(), json!(total));
+    report.insert("total_s".into(), json!(total));
     if let Some(dir) = args.out.parent() {
         if !dir.as_os_str().is_empty() {
             std::fs::create_dir_all(dir)?;
@@ -743,8 +799,71 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     }
     std::fs::write(
         &args.out,
-        serde_json::to_string_pretty(&Value::Object(ctx.report))?,
+        serde_json::to_string_pretty(&Value::Object(report))?,
     )?;
     println!("\nwrote {} ({total:.0} s in all)", args.out.display());
     Ok(())
+}
+
+/// Prints every case's median (and iterations) under each linear solver, and the ratio of
+/// the first solver's median to each other's (> 1: the other is faster); the exponents
+/// likewise. Returns the same as JSON.
+fn side_by_side(runs: &[(LinearSolver, Ctx)]) -> Value {
+    let (first, base) = (&runs[0].0, &runs[0].1);
+    println!("\n== side by side: median solve time (iterations), and {first} / other ==");
+    let mut header = format!("{:<34}", "case");
+    for (ls, _) in runs {
+        header += &format!(" {:>18}", ls.name());
+    }
+    for (ls, _) in &runs[1..] {
+        header += &format!(" {:>16}", format!("{first}/{ls}"));
+    }
+    println!("{header}");
+    let mut rows = Vec::new();
+    for row in &base.rows {
+        let found: Vec<Option<&Summary>> = runs
+            .iter()
+            .map(|(_, c)| c.rows.iter().find(|r| r.label == row.label))
+            .collect();
+        let mut line = format!("{:<34}", row.label);
+        for f in &found {
+            line += &match f {
+                Some(s) => format!(" {:>9.1}ms ({:>3.0})", s.median_ms, s.iterations_median),
+                None => format!(" {:>18}", "-"),
+            };
+        }
+        let mut ratios = Vec::new();
+        for f in &found[1..] {
+            let r = f.map_or(f64::NAN, |s| row.median_ms / s.median_ms);
+            line += &format!(" {:>15.2}x", r);
+            ratios.push(r);
+        }
+        println!("{line}");
+        rows.push(json!({
+            "case": row.label,
+            "median_ms": found.iter().map(|f| f.map(|s| s.median_ms)).collect::<Vec<_>>(),
+            "p95_ms": found.iter().map(|f| f.map(|s| s.p95_ms)).collect::<Vec<_>>(),
+            "iterations_median": found.iter().map(|f| f.map(|s| s.iterations_median)).collect::<Vec<_>>(),
+            "ratio_first_over_other": ratios,
+        }));
+    }
+    let mut exponents = Vec::new();
+    for (what, v) in &base.exponents {
+        let all: Vec<Option<f64>> = runs
+            .iter()
+            .map(|(_, c)| c.exponents.iter().find(|(w, _)| w == what).map(|e| e.1))
+            .collect();
+        let shown: Vec<String> = runs
+            .iter()
+            .zip(&all)
+            .map(|((ls, _), e)| format!("{ls} {}", e.map_or("-".into(), |e| format!("{e:.2}"))))
+            .collect();
+        println!("growth exponent of {what}: {}", shown.join(", "));
+        exponents.push(json!({"what": what, "first": v, "all": all}));
+    }
+    json!({
+        "solvers": runs.iter().map(|(ls, _)| ls.name()).collect::<Vec<_>>(),
+        "rows": rows,
+        "exponents": exponents,
+    })
 }

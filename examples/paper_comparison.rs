@@ -54,6 +54,7 @@ use lbmpc::experiment::{
 use lbmpc::identification::BmsLog;
 use lbmpc::mhe::{MheDefences, MheSettings};
 use lbmpc::model::MapForm;
+use lbmpc::nlp::LinearSolver;
 
 /// Compare supervisory HVAC controllers on the paper's experiment.
 #[derive(Debug, Parser)]
@@ -164,6 +165,12 @@ struct Args {
     /// recommended (gate, stuck detection, guard) or all (plus the pseudo-Huber loss).
     #[arg(long, default_value = "auto", value_parser = ["auto", "off", "recommended", "all"])]
     mhe_defences: String,
+    /// Ipopt's linear solver for the solves whose settings name none, i.e. the MPCs':
+    /// rust-ldl (this crate's sparse LDLᵀ, the default) or mumps (Debian's Ipopt
+    /// default); ma57, ma86, ma97 or pardiso where Ipopt finds them. The MHE's settings
+    /// name MUMPS, faster on its dense parameter block.
+    #[arg(long, default_value = "rust-ldl", value_name = "NAME")]
+    linear_solver: LinearSolver,
 }
 
 impl Args {
@@ -470,6 +477,7 @@ fn plot_only(out: &std::path::Path) -> ExitCode {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    args.linear_solver.set_default();
     if args.plot_only {
         return plot_only(&args.out);
     }

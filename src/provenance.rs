@@ -13,6 +13,12 @@ pub struct Provenance {
     pub git_dirty: bool,
     /// Ipopt version that pkg-config reported at build time.
     pub ipopt_version: String,
+    /// The linear solver of the solves that name none ([`LinearSolver::default_for_process`]
+    /// when the report was written; empty in reports from before it was recorded).
+    ///
+    /// [`LinearSolver::default_for_process`]: crate::nlp::LinearSolver::default_for_process
+    #[serde(default)]
+    pub linear_solver: String,
 }
 
 impl Provenance {
@@ -23,6 +29,9 @@ impl Provenance {
             git_commit: env!("LBMPC_GIT_COMMIT").to_string(),
             git_dirty: env!("LBMPC_GIT_DIRTY") == "true",
             ipopt_version: env!("LBMPC_IPOPT_VERSION").to_string(),
+            linear_solver: crate::nlp::LinearSolver::default_for_process()
+                .name()
+                .to_string(),
         }
     }
 }

@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 
 use super::defences::MheDefences;
 use crate::model::learned::ParamGroup;
-use crate::nlp::{IpoptOptions, OptionValue};
+use crate::nlp::{IpoptOptions, LinearSolver, OptionValue};
 
 /// One value per state group: zone temperatures, cooling supply T_sc, reheat supplies T_sh.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -182,11 +182,18 @@ impl Default for MheSettings {
             // Acceptable at 1e-4 after 5 iterates: an early window from random parameters
             // can stall at a dual infeasibility of ~5e-5 (a usable estimate) and then wander
             // into a failed restoration (seed 2, sample 2 of `tests/mhe_estimator.rs`).
+            //
+            // MUMPS, not the process default (this crate's LDLᵀ, faster on the MPCs): the
+            // MHE's KKT matrix has a dense block (the parameters couple every interval),
+            // where MUMPS's BLAS-3 kernels factorise about 1.4× faster than faer's (the
+            // bench's identification run: warm median 157 against 218 ms, same iterations;
+            // docs/benchmarks.md).
             ipopt: IpoptOptions::new()
                 .tol(1e-6)
                 .acceptable_tol(1e-4)
                 .acceptable_iter(5)
-                .max_iter(300),
+                .max_iter(300)
+                .linear_solver(LinearSolver::Mumps),
             cold_ipopt: default_cold_ipopt(),
             defences: MheDefences::default(),
         }

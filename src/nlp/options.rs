@@ -8,6 +8,7 @@
 //! naming the option.
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 /// Infinite-bound threshold Ipopt uses by default (`nlp_upper_bound_inf`): bounds at or
 /// beyond ±1e19 are treated as absent.
@@ -158,6 +159,35 @@ impl LinearSolver {
             .find(|s| s.ipopt_name().eq_ignore_ascii_case(name))
     }
 
+    /// The solver of every solve whose options leave `linear_solver` unset: [`RustLdl`]
+    /// unless [`set_default`](Self::set_default) chose another for this process.
+    ///
+    /// [`RustLdl`]: Self::RustLdl
+    pub fn default_for_process() -> LinearSolver {
+        Self::ALL[DEFAULT_LINEAR_SOLVER.load(Ordering::Relaxed) as usize]
+    }
+
+    /// Makes `self` the solver of every later solve whose options leave `linear_solver`
+    /// unset, in this process (a command line's `--linear-solver`; options that name a
+    /// solver are not affected).
+    pub fn set_default(self) {
+        let index = Self::ALL.iter().position(|&s| s == self).unwrap_or(0);
+        DEFAULT_LINEAR_SOLVER.store(index as u8, Ordering::Relaxed);
+    }
+
+    /// Ipopt options this solver needs with it, applied unless the options set them.
+    /// [`RustLdl`](Self::RustLdl) does not pivot, so a zero constraint block costs it a
+    /// factorisation that it must report singular before Ipopt adds its regularisation
+    /// δ_c; `perturb_always_cd yes` adds δ_c (1e-8·μ^¼, vanishing with μ) from the start.
+    /// On the EXMPC instances this halved the factorisations of warm solves, at the same
+    /// optimum (docs/benchmarks.md).
+    pub fn companion_options(self) -> &'static [(&'static str, &'static str)] {
+        match self {
+            LinearSolver::RustLdl => &[("perturb_always_cd", "yes")],
+            _ => &[],
+        }
+    }
+
     /// Its name on this crate's command lines and in reports: `mumps`, `rust-ldl`, `ma57`,
     /// `ma86`, `ma97`, `pardiso`.
     pub fn name(self) -> &'static str {
@@ -188,6 +218,9 @@ impl std::str::FromStr for LinearSolver {
             })
     }
 }
+
+/// Index into [`LinearSolver::ALL`] of the process default (1: `RustLdl`).
+static DEFAULT_LINEAR_SOLVER: AtomicU8 = AtomicU8::new(1);
 
 /// Source of the Lagrangian Hessian (`hessian_approximation`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -373,11 +406,11 @@ impl IpoptOptions {
     }
 
     /// The linear solver these options select: the `linear_solver` option if it names one
-    /// of [`LinearSolver`], MUMPS (Debian's Ipopt default) when it is unset, `None` for a
-    /// value this crate does not know (which Ipopt rejects at solve time).
+    /// of [`LinearSolver`], [`LinearSolver::default_for_process`] when it is unset, `None`
+    /// for a value this crate does not know (which Ipopt rejects at solve time).
     pub fn selected_linear_solver(&self) -> Option<LinearSolver> {
         match self.get("linear_solver") {
-            None => Some(LinearSolver::Mumps),
+            None => Some(LinearSolver::default_for_process()),
             Some(OptionValue::Str(s)) => LinearSolver::from_ipopt_name(s),
             Some(_) => None,
         }
@@ -518,9 +551,11 @@ mod tests {
                 Some(LinearSolver::RustLdl)
             );
         }
+        // Unset: the process default, ours unless a command line chose another (no test
+        // of this binary does; tests/linear_solver_default.rs changes it in its own).
         assert_eq!(
             IpoptOptions::new().selected_linear_solver(),
-            Some(LinearSolver::Mumps)
+            Some(LinearSolver::RustLdl)
         );
         assert_eq!(
             IpoptOptions::new()

@@ -177,12 +177,32 @@ fn apply_option(handle: &Handle, name: &str, value: &OptionValue) -> Result<(), 
 
 /// Applies the user's options, then the warm-start ones when `warm`, then the option the
 /// solver owns (`warm_start_init_point`).
-fn apply_options(handle: &Handle, options: &IpoptOptions, warm: bool) -> Result<(), SolveError> {
+/// Applies `options`, with `linear_solver` (their [`IpoptOptions::selected_linear_solver`],
+/// resolved once by the caller so that a concurrent change of the process default cannot
+/// make the solve and its MA27 session disagree) where they name none.
+fn apply_options(
+    handle: &Handle,
+    options: &IpoptOptions,
+    warm: bool,
+    linear_solver: Option<LinearSolver>,
+) -> Result<(), SolveError> {
     for (name, value) in options.entries() {
         if SOLVER_OWNED_OPTIONS.contains(&name.as_str()) {
             return Err(SolveError::ReservedOption { name: name.clone() });
         }
         apply_option(handle, name, value)?;
+    }
+    // The process default when the options name no linear solver, and what the selected
+    // one needs with it where the options are silent.
+    if let Some(ls) = linear_solver {
+        if options.get("linear_solver").is_none() {
+            apply_option(handle, "linear_solver", &ls.ipopt_name().into())?;
+        }
+        for (name, value) in ls.companion_options() {
+            if options.get(name).is_none() {
+                apply_option(handle, name, &(*value).into())?;
+            }
+        }
     }
     if warm {
         let w = options.warm_start();
@@ -236,7 +256,7 @@ pub fn validate_options(options: &IpoptOptions) -> Result<(), SolveError> {
         });
     }
     let handle = Handle(raw);
-    apply_options(&handle, options, false)
+    apply_options(&handle, options, false, options.selected_linear_solver())
 }
 
 /// Solves `nlp` with `options` from `start`: the function behind [`IpoptSolver`].
@@ -336,7 +356,7 @@ pub fn solve(
         });
     }
     let handle = Handle(raw);
-    apply_options(&handle, options, warm)?;
+    apply_options(&handle, options, warm, linear_solver)?;
     if let Some((c_path, path, level)) = &output {
         // SAFETY: live handle and a NUL-terminated path that Ipopt copies.
         let ok = unsafe { ffi::OpenIpoptOutputFile(handle.0, c_path.as_ptr().cast_mut(), *level) };

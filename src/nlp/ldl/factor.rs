@@ -195,8 +195,8 @@ pub struct Factorization {
 pub struct SolveInfo {
     /// Refinement steps taken.
     pub refinement_steps: usize,
-    /// Componentwise backward error `max_i |b − Ax|_i / (|A||x| + |b|)_i` of the returned
-    /// solution, against the matrix as given.
+    /// Backward error of the returned solution against the matrix as given: componentwise,
+    /// and normwise on rows whose componentwise measure is negligible (see `residual`).
     pub backward_error: f64,
 }
 
@@ -219,6 +219,8 @@ pub struct SparseLdl {
     /// The equilibrated matrix S A S that is factorised, and S.
     scaled: Vec<f64>,
     scale: Vec<f64>,
+    /// ‖A_i‖∞ of each row of the matrix as given, for the backward error's normwise term.
+    row_max: Vec<f64>,
     symbolic: SymbolicCholesky<u32>,
     l_values: Vec<f64>,
     factor_mem: MemBuffer,
@@ -333,6 +335,7 @@ impl SparseLdl {
             values: vec![0.0; nnz],
             scaled: vec![0.0; nnz],
             scale: vec![1.0; n],
+            row_max: vec![0.0; n],
             l_values: vec![0.0; symbolic.len_val()],
             symbolic,
             factor_mem,
@@ -530,11 +533,19 @@ impl SparseLdl {
         let mut x = std::mem::take(&mut self.x);
         x.copy_from_slice(&self.b);
         // At least the default refinement, so that solves configured without refinement
-        // do not make every regularised factorisation singular.
-        let steps = self.settings.max_refinement_steps;
+        // do not make every regularised factorisation singular; and no further than needed
+        // to decide (a hundredth of the threshold), which saves steps on regular matrices.
+        let (steps, tolerance) = (
+            self.settings.max_refinement_steps,
+            self.settings.refinement_tolerance,
+        );
         self.settings.max_refinement_steps = steps.max(LdlSettings::default().max_refinement_steps);
+        self.settings.refinement_tolerance = 0.01 * self.settings.singular_backward_error;
         let (info, ratio) = self.solve_refined(&mut x);
-        self.settings.max_refinement_steps = steps;
+        (
+            self.settings.max_refinement_steps,
+            self.settings.refinement_tolerance,
+        ) = (steps, tolerance);
         self.x = x;
         (ratio, info.backward_error)
     }
@@ -567,7 +578,7 @@ impl SparseLdl {
     fn equilibrate(&mut self) {
         self.scale.fill(1.0);
         self.scaled.copy_from_slice(&self.values);
-        for _ in 0..EQUILIBRATION_PASSES {
+        for pass in 0..EQUILIBRATION_PASSES {
             self.t.fill(0.0);
             for j in 0..self.n {
                 let (start, end) = (self.col_ptr[j] as usize, self.col_ptr[j + 1] as usize);
@@ -579,6 +590,9 @@ impl SparseLdl {
                     self.t[i] = self.t[i].max(v);
                     self.t[j] = self.t[j].max(v);
                 }
+            }
+            if pass == 0 {
+                self.row_max.copy_from_slice(&self.t);
             }
             let mut worst = 0.0f64;
             for (r, t) in self.r.iter_mut().zip(&self.t) {
@@ -620,13 +634,16 @@ impl SparseLdl {
         Ok(self.solve_refined(rhs).0)
     }
 
-    /// The componentwise backward error of `x` for the matrix as given and `self.b`,
+    /// The backward error of `x` for the matrix as given and `self.b` (see [`residual`]),
     /// leaving the residual b − Ax in `self.r`.
     fn backward_error(&mut self, x: &[f64]) -> f64 {
         residual(
-            &self.col_ptr,
-            &self.row_idx,
-            &self.values,
+            Matrix {
+                col_ptr: &self.col_ptr,
+                row_idx: &self.row_idx,
+                values: &self.values,
+                row_max: &self.row_max,
+            },
             x,
             &self.b,
             &mut self.r,
@@ -698,26 +715,28 @@ fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| nan_max(m, x.abs()))
 }
 
-/// r = b − A x for the symmetric A stored as its lower triangle, and the componentwise
-/// backward error max_i |r_i| / (|A||x| + |b|)_i (rows where that sum is 0 have r_i = 0
-/// exactly and are skipped; NaN if anything is not finite). `t` is workspace.
-fn residual(
-    col_ptr: &[u32],
-    row_idx: &[u32],
-    values: &[f64],
-    x: &[f64],
-    b: &[f64],
-    r: &mut [f64],
-    t: &mut [f64],
-) -> f64 {
+/// A symmetric matrix stored as its lower triangle (CSC), with each row's largest |entry|.
+#[derive(Clone, Copy)]
+struct Matrix<'a> {
+    col_ptr: &'a [u32],
+    row_idx: &'a [u32],
+    values: &'a [f64],
+    row_max: &'a [f64],
+}
+
+/// r = b − A x, and the backward error of Arioli, Demmel and Duff (1989), the measure
+/// sparse direct solvers refine against: componentwise, |r_i| / (|A||x| + |b|)_i, on
+/// every row where that denominator is not negligible, and on the others (rows whose
+/// terms are all near zero, where a rounding-level x_j would otherwise count as an error
+/// of 1) |r_i| / ((|A||x|)_i + ‖A_i‖∞‖x‖∞). A row's denominator is negligible below
+/// 1000·n·ε·(‖A_i‖∞‖x‖∞ + |b_i|). NaN if anything is not finite. `t` is workspace.
+fn residual(a: Matrix<'_>, x: &[f64], b: &[f64], r: &mut [f64], t: &mut [f64]) -> f64 {
     r.copy_from_slice(b);
-    for (t, b) in t.iter_mut().zip(b) {
-        *t = b.abs();
-    }
+    t.fill(0.0);
     for j in 0..x.len() {
-        let (start, end) = (col_ptr[j] as usize, col_ptr[j + 1] as usize);
+        let (start, end) = (a.col_ptr[j] as usize, a.col_ptr[j + 1] as usize);
         let xj = x[j];
-        for (&i, &v) in row_idx[start..end].iter().zip(&values[start..end]) {
+        for (&i, &v) in a.row_idx[start..end].iter().zip(&a.values[start..end]) {
             let i = i as usize;
             let p = v * xj;
             r[i] -= p;
@@ -729,8 +748,60 @@ fn residual(
             }
         }
     }
-    r.iter()
-        .zip(t.iter())
-        .filter(|(_, &t)| t != 0.0)
-        .fold(0.0, |m, (r, t)| nan_max(m, r.abs() / t))
+    let x_norm = inf_norm(x);
+    let tau = 1000.0 * x.len() as f64 * f64::EPSILON;
+    let mut berr = 0.0;
+    for i in 0..x.len() {
+        let (ri, ax, bi) = (r[i].abs(), t[i], b[i].abs());
+        let normwise = a.row_max[i] * x_norm;
+        let componentwise = ax + bi;
+        let e = if componentwise > tau * (normwise + bi) {
+            ri / componentwise
+        } else if ax + normwise > 0.0 {
+            ri / (ax + normwise)
+        } else {
+            // A zero row with b_i = 0 (then r_i = 0), or x = 0: the residual itself.
+            ri
+        };
+        berr = nan_max(berr, e);
+    }
+    berr
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The identity of order 2 as a lower-triangle CSC matrix.
+    fn identity() -> (Vec<u32>, Vec<u32>, Vec<f64>, Vec<f64>) {
+        (vec![0, 1, 2], vec![0, 1], vec![1.0, 1.0], vec![1.0, 1.0])
+    }
+
+    fn berr(x: &[f64], b: &[f64]) -> f64 {
+        let (col_ptr, row_idx, values, row_max) = identity();
+        let a = Matrix {
+            col_ptr: &col_ptr,
+            row_idx: &row_idx,
+            values: &values,
+            row_max: &row_max,
+        };
+        let (mut r, mut t) = (vec![0.0; 2], vec![0.0; 2]);
+        residual(a, x, b, &mut r, &mut t)
+    }
+
+    #[test]
+    fn a_rounding_level_entry_where_b_is_zero_is_not_an_error_of_one() {
+        // Row 2 has b = 0 and a solution entry of 1e-30: componentwise that row's error is
+        // 1e-30 / 1e-30 = 1, though x is exact to 1e-30 in every norm.
+        let e = berr(&[1.0, 1e-30], &[1.0, 0.0]);
+        assert!(e < 1e-29, "{e}");
+    }
+
+    #[test]
+    fn a_real_error_is_still_measured_componentwise() {
+        assert_eq!(berr(&[1.0, 1e-3], &[1.0, 0.0]), 1.0);
+        let e = berr(&[1.0 + 1e-10, 0.0], &[1.0, 0.0]);
+        assert!((e - 0.5e-10).abs() < 1e-15, "{e}");
+        assert!(berr(&[f64::NAN, 0.0], &[1.0, 0.0]).is_nan());
+    }
 }
