@@ -45,10 +45,11 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
+use lbmpc::adaptive::OfflineStart;
 use lbmpc::experiment::{
     run_experiment, BuildingSource, Console, ControllerSetup, EventSink, ExperimentConfig,
     ExperimentError, ExperimentHooks, FaultConfig, InstanceDump, LbmpcController,
-    MheIdentification, MonthDay, OfflineStart, Progress, ProgressEvent, SupervisoryController, Tee,
+    MheIdentification, MonthDay, Progress, ProgressEvent, SupervisoryController, Tee,
     WeatherSource, WorkerBoard, SUMMARY_FILE,
 };
 use lbmpc::identification::BmsLog;

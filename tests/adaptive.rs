@@ -2,23 +2,13 @@
 //! alone, and one saved and restored mid-run continues with exactly the same outputs as
 //! the uninterrupted one.
 
-use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings, BmsSample};
+use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings, Identification};
 use lbmpc::building::Building;
-use lbmpc::experiment::{learned_forecast, Environment, Forecast};
+use lbmpc::experiment::{bms_sample, learned_forecast, Environment, Forecast};
 use lbmpc::mhe::MheSettings;
 use lbmpc::mpc::MpcSettings;
 use lbmpc::plant::{Simulator, SimulatorConfig};
 use lbmpc::weather::{Calendar, Weather};
-
-fn bms(m: &lbmpc::plant::PlantMeasurement, occupied: bool) -> BmsSample {
-    BmsSample {
-        t_s: m.t_s,
-        t_zone_c: m.measured.t_a_c.clone(),
-        t_sc_c: m.measured.t_sc_c,
-        t_sh_c: m.measured.t_sh_c.clone(),
-        occupied,
-    }
-}
 
 #[test]
 fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
@@ -42,11 +32,11 @@ fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
             horizon: 6,
             ..MheSettings::default()
         },
-        mpc: MpcSettings::default()
-            .horizon(horizon)
-            .t_cs_bounds(11.0, 24.0)
-            .t_zs_bounds(14.0, 26.0),
-        identification_samples: 6,
+        mpc: MpcSettings::default().horizon(horizon),
+        identification: Identification {
+            samples: 6,
+            ..Identification::default()
+        },
         ..AdaptiveSettings::default()
     };
     let mut a = AdaptiveController::new(&building, settings, 3).unwrap();
@@ -60,7 +50,7 @@ fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
     for k in 0..samples {
         let view = forecast.view(k, horizon).unwrap();
         let f = learned_forecast(&view);
-        let sample = bms(&m, view.occupied(0));
+        let sample = bms_sample(&m, &view);
         let out_a = a.step(&sample, &f).unwrap();
         if let Some(b) = b.as_mut() {
             let out_b = b.step(&sample, &f).unwrap();

@@ -6,20 +6,22 @@
 //! fault-free run's. Sized for CI: MHE window M = 12 and MPC horizon N = 24 instead of 24
 //! and 48 (the loop and the defences are the same).
 
+use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings};
 use lbmpc::building::Building;
 use lbmpc::controller::RbcKind;
 use lbmpc::experiment::{
     run_experiment, ControllerRegistry, ControllerSetup, Environment, ExperimentConfig,
-    ExperimentError, ExperimentHooks, FaultConfig, LbmpcController, LbmpcHandoff, PreControl,
-    PreControlOutcome, PreControlSpan, Progress, RbcPreControl, Summary, SupervisoryController,
+    ExperimentError, ExperimentHooks, FaultConfig, LbmpcController, PreControl, PreControlOutcome,
+    PreControlSpan, Progress, RbcPreControl, Summary, SupervisoryController,
 };
 use lbmpc::identification::reference_params;
-use lbmpc::mhe::{MheDefences, MheSettings, MovingHorizonEstimator};
+use lbmpc::mhe::{MheDefences, MheSettings};
 use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
 use lbmpc::mpc::MpcSettings;
 use lbmpc::plant::Simulator;
 
-/// An RBC warm-up that hands LBMPC an MHE starting from the reference parameters.
+/// An RBC warm-up that hands LBMPC an adaptive controller starting from the reference
+/// parameters (no identification samples), taking over from the RBC's last input.
 struct ReferenceHandoff;
 
 impl PreControl for ReferenceHandoff {
@@ -42,12 +44,14 @@ impl PreControl for ReferenceHandoff {
         let settings = MheSettings::default()
             .horizon(12)
             .defences(MheDefences::recommended());
-        let mhe = MovingHorizonEstimator::new(model, settings, p0).unwrap();
-        outcome.handoff = Some(Box::new(LbmpcHandoff {
-            mhe,
-            t_cs_range_c: (11.0, 24.0),
-            t_zs_range_c: (14.0, 26.0),
-        }));
+        let settings = AdaptiveSettings {
+            mhe: settings,
+            ..AdaptiveSettings::default()
+        };
+        let ctl = AdaptiveController::from_parts(model, settings, p0, span.seed)
+            .and_then(|c| c.with_input_in_force(outcome.u_last.clone()))
+            .unwrap();
+        outcome.handoff = Some(ctl);
         Ok(outcome)
     }
 }

@@ -1,6 +1,7 @@
 //! The pre-control hook: an identification phase replaces the RBC when id_days > 0, its
 //! report lands under `identification` and its hand-off reaches the controllers.
 
+use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings, Identification};
 use lbmpc::controller::RbcKind;
 use lbmpc::experiment::{
     run_experiment, ControllerRegistry, ControllerSetup, Environment, ExperimentConfig,
@@ -12,12 +13,6 @@ use lbmpc::plant::Simulator;
 /// Holds fixed setpoints over the phase and reports how many samples it ran.
 struct HoldSetpoints {
     samples_short: usize,
-}
-
-/// What the phase hands to the controllers.
-#[derive(Debug, PartialEq)]
-struct Learned {
-    samples: usize,
 }
 
 impl PreControl for HoldSetpoints {
@@ -57,9 +52,20 @@ impl PreControl for HoldSetpoints {
             u_last: u,
             identification: Some(serde_json::json!({ "convergence_step": 42 })),
             trace: Vec::new(),
-            handoff: Some(Box::new(Learned {
-                samples: span.n_samples,
-            })),
+            handoff: Some(
+                AdaptiveController::new(
+                    env.building(),
+                    AdaptiveSettings {
+                        identification: Identification {
+                            samples: span.n_samples,
+                            ..Identification::default()
+                        },
+                        ..AdaptiveSettings::default()
+                    },
+                    span.seed,
+                )
+                .unwrap(),
+            ),
         })
     }
 }
@@ -71,11 +77,10 @@ fn an_identification_phase_replaces_the_rbc_and_hands_on_its_result() {
     registry.register(
         "needs-handoff",
         Box::new(|s: &ControllerSetup<'_>| {
-            let learned = s
+            let handed = s
                 .handoff
-                .and_then(|h| h.downcast_ref::<Learned>())
                 .ok_or_else(|| lbmpc::experiment::ControllerError::Other("no hand-off".into()))?;
-            assert_eq!(learned, &Learned { samples: 288 });
+            assert_eq!(handed.settings().identification.samples, 288);
             Ok(
                 Box::new(RbcController::new(RbcKind::Reset, s.env.n_zones()))
                     as Box<dyn SupervisoryController>,

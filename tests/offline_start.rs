@@ -4,10 +4,11 @@
 
 use std::path::{Path, PathBuf};
 
+use lbmpc::adaptive::OfflineStart;
 use lbmpc::building::Building;
 use lbmpc::experiment::{
-    run_experiment, ExperimentConfig, ExperimentHooks, MheIdentification, OfflineStart,
-    IDENTIFICATION_CSV, SUMMARY_FILE,
+    run_experiment, ExperimentConfig, ExperimentHooks, MheIdentification, IDENTIFICATION_CSV,
+    SUMMARY_FILE,
 };
 use lbmpc::identification::{BmsLog, HistoryError};
 

@@ -1,26 +1,28 @@
-//! The learning-based MPC in the experiment (the paper's Algorithm 1): an identification
-//! phase (multisine excitation through the plant's PI loops, the MHE from random
-//! parameters at every sample), then every control sample MHE on the newest window →
-//! x̂_k, p̂_k → economic MPC on the learned model → u_k.
+//! The learning-based MPC in the experiment: an adapter around
+//! [`AdaptiveController`](crate::adaptive::AdaptiveController), the one implementation of
+//! the paper's Algorithm 1. The identification phase drives the controller through its
+//! multisine identification samples; LBMPC then feeds it the plant's samples and applies
+//! its setpoints.
 
-use std::sync::Arc;
-
-use super::mpc_controller::{comfort_nodes, decision_from_step, RecordedMpc};
+use super::mpc_controller::{comfort_nodes, fallback_reason, mpc_stats, InstanceRecorder};
 use super::{
-    ControllerError, ControllerSetup, Decision, Environment, ExperimentError, ForecastView,
-    PreControl, PreControlOutcome, PreControlSpan, Progress, RbcController, SampleContext,
+    ControllerError, ControllerSetup, Decision, Environment, ExperimentError, Forecast,
+    ForecastView, PreControl, PreControlOutcome, PreControlSpan, Progress, SampleContext,
     SolveStats, SupervisoryController,
 };
-use crate::controller::RbcKind;
-use crate::excitation::Multisine;
-use crate::identification::{
-    offline_fit, run_identification_with, BmsLog, IdentificationConfig, IdentificationError,
-    IdentificationPlant, StateSample,
+use crate::adaptive::{
+    AdaptiveController, AdaptiveSettings, BmsSample, Excitation, Identification, IterationLimits,
+    OfflineStart,
 };
-use crate::mhe::{DefenceCounts, MheSettings, MovingHorizonEstimator};
-use crate::model::{LearnedModel, LearnedModelSpec, MapForm};
-use crate::mpc::{EconomicMpc, ModelKind, MpcForecast, MpcInput, MpcSettings};
-use crate::plant::Simulator;
+use crate::excitation::MultisineSettings;
+use crate::identification::{
+    run_identification_with, IdentificationConfig, IdentificationError, IdentificationPlant,
+    Identifier, StateSample,
+};
+use crate::mhe::{DefenceCounts, MheEstimate, MheSettings};
+use crate::model::{LearnedModel, MapForm};
+use crate::mpc::{ModelKind, MpcForecast, MpcInput, MpcSettings};
+use crate::plant::{PlantMeasurement, Simulator};
 
 /// LBMPC's forecast: the learned model's data vector [T_amb, GHI, Q_occ] at every node.
 pub fn learned_forecast(view: &ForecastView<'_>) -> MpcForecast {
@@ -37,16 +39,17 @@ pub fn learned_forecast(view: &ForecastView<'_>) -> MpcForecast {
     }
 }
 
-/// What identification hands to LBMPC: the running estimator and the input range its
-/// data covered (LBMPC's trust region on the inputs).
-#[derive(Clone)]
-pub struct LbmpcHandoff {
-    /// The MHE after the identification phase (window, parameters, warm start).
-    pub mhe: MovingHorizonEstimator,
-    /// T_cs range of the identification data, °C.
-    pub t_cs_range_c: (f64, f64),
-    /// T_zs range of the identification data, °C.
-    pub t_zs_range_c: (f64, f64),
+/// The BMS sample of a measurement, with the occupancy and comfort band in force at node 0.
+pub fn bms_sample(m: &PlantMeasurement, view: &ForecastView<'_>) -> BmsSample {
+    let band = view.comfort_band(0);
+    BmsSample {
+        t_s: m.t_s,
+        t_zone_c: m.measured.t_a_c.clone(),
+        t_sc_c: m.measured.t_sc_c,
+        t_sh_c: m.measured.t_sh_c.clone(),
+        occupied: view.occupied(0),
+        comfort_c: (band.t_heat_c, band.t_cool_c),
+    }
 }
 
 /// The plant of the experiment seen as the identification loop's plant.
@@ -85,25 +88,75 @@ impl IdentificationPlant for ExperimentPlant<'_> {
     }
 }
 
-/// The identification phase: MHE from random parameters under multisine excitation.
+/// The adaptive controller in its identification samples, as the identification loop's
+/// identifier: the loop's measurement and disturbance become a BMS sample and node 0 of a
+/// forecast, with the schedule's occupancy and band at that sample.
+struct IdentifyingController<'a> {
+    ctl: &'a mut AdaptiveController,
+    schedule: Forecast,
+    k: usize,
+}
+
+impl Identifier for IdentifyingController<'_> {
+    fn model(&self) -> &LearnedModel {
+        self.ctl.model()
+    }
+    fn dt_s(&self) -> f64 {
+        self.ctl.settings().mhe.dt_s
+    }
+    fn params(&self) -> &[f64] {
+        self.ctl.params()
+    }
+    fn identify(
+        &mut self,
+        t_s: f64,
+        y: &[f64],
+        d: &[f64],
+    ) -> Result<(MheEstimate, Vec<f64>), IdentificationError> {
+        let n = self.ctl.model().n_zones();
+        let view = self
+            .schedule
+            .view(self.k, 0)
+            .ok_or(IdentificationError::Shape {
+                what: "identification schedule",
+                got: self.schedule.len(),
+                want: self.k + 1,
+            })?;
+        let band = view.comfort_band(0);
+        let sample = BmsSample {
+            t_s,
+            t_zone_c: y[..n].to_vec(),
+            t_sc_c: y[n],
+            t_sh_c: y[n + 1..].to_vec(),
+            occupied: view.occupied(0),
+            comfort_c: (band.t_heat_c, band.t_cool_c),
+        };
+        let strict = view.comfort_band_strict(0);
+        let forecast = MpcForecast {
+            disturbances: vec![d.to_vec()],
+            comfort_c: vec![(strict.t_heat_c, strict.t_cool_c)],
+            t_sc_upper_c: vec![view.t_sc_upper_strict_c(0)],
+        };
+        let step = self
+            .ctl
+            .step(&sample, &forecast)
+            .map_err(|e| IdentificationError::Identifier(Box::new(e)))?;
+        self.k += 1;
+        Ok((step.estimate, step.u))
+    }
+}
+
+/// The identification phase: the adaptive controller from random parameters (or an
+/// offline start) through `span.n_samples` multisine identification samples.
 #[derive(Debug, Clone)]
 pub struct MheIdentification {
     /// The learned model's map form.
     pub form: MapForm,
     /// MHE settings.
     pub settings: MheSettings,
-    /// Offline start: fit the parameters to this historical log first (instead of
-    /// starting the identification from random parameters).
+    /// Offline start: fit the parameters to this historical log first (its weather and
+    /// gains are the environment's at its times).
     pub offline: Option<OfflineStart>,
-}
-
-/// The offline start of the identification phase (module `identification::history`).
-#[derive(Debug, Clone)]
-pub struct OfflineStart {
-    /// Historical BMS samples (their weather and gains are the environment's at their times).
-    pub log: BmsLog,
-    /// Replays of the log through the MHE.
-    pub passes: usize,
 }
 
 impl Default for MheIdentification {
@@ -135,23 +188,33 @@ impl PreControl for MheIdentification {
         span: &PreControlSpan,
         progress: &mut dyn Progress,
     ) -> Result<PreControlOutcome, ExperimentError> {
-        let n = env.n_zones();
-        let model = LearnedModel::new(LearnedModelSpec::from_building(env.building(), self.form))
-            .map_err(pre_err)?;
-        let mut p0 = model.random_params(span.seed);
-        let fit = match &self.offline {
+        let settings = AdaptiveSettings {
+            form: self.form,
+            mhe: self.settings.clone(),
+            mpc: LbmpcController::default_settings(),
+            identification: Identification {
+                samples: span.n_samples,
+                excitation: Excitation::Multisine(MultisineSettings::default()),
+            },
+        };
+        let (mut ctl, fit) = match &self.offline {
             Some(o) => {
                 let d = |t_s: f64| env.learned_disturbance(t_s);
-                let fit = offline_fit(&model, &self.settings, &p0, &o.log, &d, o.passes)
-                    .map_err(pre_err)?;
-                p0.clone_from(&fit.params);
-                Some(fit)
+                let (ctl, fit) = AdaptiveController::with_offline_start(
+                    env.building(),
+                    settings,
+                    span.seed,
+                    o,
+                    &d,
+                )
+                .map_err(pre_err)?;
+                (ctl, Some(fit))
             }
-            None => None,
+            None => (
+                AdaptiveController::new(env.building(), settings, span.seed).map_err(pre_err)?,
+                None,
+            ),
         };
-        let mut mhe =
-            MovingHorizonEstimator::new(model, self.settings.clone(), p0).map_err(pre_err)?;
-        let excitation = Multisine::new(n, span.seed);
         let config = IdentificationConfig {
             samples: span.n_samples,
             record_samples: true,
@@ -164,8 +227,11 @@ impl PreControl for MheIdentification {
         );
         let run = run_identification_with(
             &mut ExperimentPlant { sim, env },
-            &excitation,
-            &mut mhe,
+            &mut IdentifyingController {
+                ctl: &mut ctl,
+                schedule: Forecast::new(env, span.t_start_s, span.dt_s, span.n_samples + 1),
+                k: 0,
+            },
             &config,
             &mut |_| progress.advance(1),
         );
@@ -177,18 +243,15 @@ impl PreControl for MheIdentification {
                 context: "end of identification".into(),
                 source,
             })?;
-        let u_last = excitation.input(sim.time_s() - span.dt_s);
-        let s = excitation.settings();
-        let handoff = LbmpcHandoff {
-            mhe,
-            t_cs_range_c: s.t_cs_clip_c,
-            t_zs_range_c: s.t_zs_clip_c,
-        };
+        let u_last = ctl
+            .last_input()
+            .ok_or_else(|| pre_err("no identification sample was run"))?
+            .to_vec();
         Ok(PreControlOutcome {
             last_measurement,
             u_last,
             identification: Some(identification_json(&run.report, fit.as_ref())?),
-            handoff: Some(Box::new(handoff)),
+            handoff: Some(ctl),
             trace: run.records,
         })
     }
@@ -211,13 +274,12 @@ fn identification_json(
     Ok(v)
 }
 
-/// The learning-based MPC: MHE estimate and parameters, learned-model economic MPC.
+/// The learning-based MPC: the handed-over adaptive controller on the plant's samples.
 pub struct LbmpcController {
-    mhe: MovingHorizonEstimator,
+    ctl: AdaptiveController,
     /// The defence counters at the hand-off (the identification phase's share).
     defences_at_start: DefenceCounts,
-    mpc: RecordedMpc,
-    fallback: RbcController,
+    recorder: InstanceRecorder,
 }
 
 impl LbmpcController {
@@ -230,43 +292,29 @@ impl LbmpcController {
     /// 2796.3 kWh, discomfort 0.004 vs 0.010 K·h/zone, no fallbacks either way, MPC p95
     /// 601 vs 1301 ms (README, Benchmarks).
     pub fn default_settings() -> MpcSettings {
-        MpcSettings::learned().comfort_backoff(Self::COMFORT_BACKOFF_K)
+        AdaptiveSettings::default().mpc
     }
 
-    /// LBMPC from the identification phase's hand-off; `settings` is narrowed to the input
-    /// range of the identification data.
+    /// LBMPC from the identification phase's hand-off, its MPC with `settings` (narrowed
+    /// by the controller to its trust region).
     pub fn new(
         setup: &ControllerSetup<'_>,
         settings: MpcSettings,
     ) -> Result<Self, ControllerError> {
-        let handoff = setup
-            .handoff
-            .and_then(|h| h.downcast_ref::<LbmpcHandoff>())
-            .ok_or_else(|| {
-                ControllerError::Other(
-                    "lbmpc needs the MHE identification phase (run with --id-days > 0)".into(),
-                )
-            })?;
-        let (lo, hi) = settings.t_cs_bounds_c;
-        let (zlo, zhi) = settings.t_zs_bounds_c;
-        let settings = settings
-            .t_cs_bounds(
-                lo.max(handoff.t_cs_range_c.0),
-                hi.min(handoff.t_cs_range_c.1),
+        let handoff = setup.handoff.ok_or_else(|| {
+            ControllerError::Other(
+                "lbmpc needs the MHE identification phase (run with --id-days > 0)".into(),
             )
-            .t_zs_bounds(
-                zlo.max(handoff.t_zs_range_c.0),
-                zhi.min(handoff.t_zs_range_c.1),
-            );
-        let model = Arc::new(handoff.mhe.model().clone());
-        let spec = model.spec().clone();
-        let mpc =
-            EconomicMpc::new(model, settings).map_err(|e| ControllerError::Other(Box::new(e)))?;
+        })?;
+        let ctl = handoff
+            .clone()
+            .with_mpc_settings(settings)
+            .map_err(|e| ControllerError::Other(Box::new(e)))?;
+        let spec = ctl.model().spec().clone();
         Ok(Self {
-            defences_at_start: handoff.mhe.defence_counts().clone(),
-            mhe: handoff.mhe.clone(),
-            mpc: RecordedMpc::new(mpc, setup, ModelKind::Learned { spec }, "lbmpc")?,
-            fallback: RbcController::new(RbcKind::Paper, setup.env.n_zones()),
+            defences_at_start: ctl.defence_counts().clone(),
+            recorder: InstanceRecorder::new(setup, ModelKind::Learned { spec }, "lbmpc")?,
+            ctl,
         })
     }
 }
@@ -277,45 +325,60 @@ impl SupervisoryController for LbmpcController {
     }
 
     fn horizon(&self) -> usize {
-        self.mpc.mpc.settings().horizon
+        self.ctl.mpc_settings().horizon
     }
 
     fn decide(&mut self, ctx: &SampleContext<'_>) -> Result<Decision, ControllerError> {
-        let m = &ctx.measurement.measured;
-        let mut y = m.t_a_c.clone();
-        y.push(m.t_sc_c);
-        y.extend_from_slice(&m.t_sh_c);
         let view = &ctx.forecast;
-        let mut d = vec![view.t_amb_c(0), view.ghi_w_per_m2(0)];
-        d.extend_from_slice(view.q_occ_w(0));
-        let est = self
-            .mhe
-            .step_limited(&y, &d, Some(ctx.u_prev), ctx.solver_faults.mhe_max_iter)
-            .map_err(|e| ControllerError::Other(Box::new(e)))?;
+        let sample = bms_sample(ctx.measurement, view);
         let forecast = learned_forecast(view);
-        let input = MpcInput {
-            xc: &est.xc,
-            xd: &est.xd,
-            params: &est.params,
-            u_prev: ctx.u_prev,
-            forecast: &forecast,
+        let warm_start = self
+            .recorder
+            .due(ctx.k)
+            .then(|| self.ctl.next_mpc_warm_start())
+            .flatten();
+        let limits = IterationLimits {
+            mhe_max_iter: ctx.solver_faults.mhe_max_iter,
+            mpc_max_iter: ctx.solver_faults.mpc_max_iter,
         };
         let step = self
-            .mpc
-            .step(ctx.k, ctx.t_s, &input, ctx.solver_faults.mpc_max_iter)?;
-        let mut decision = decision_from_step(step, &mut self.fallback, ctx)?;
-        decision.mhe = Some(SolveStats {
-            wall_ms: est.wall_time.as_secs_f64() * 1e3,
-            iterations: est.iterations,
-            status: est
-                .status
-                .map_or_else(|| "none".to_string(), |s| format!("{s:?}")),
-            warm: est.warm,
-        });
-        Ok(decision)
+            .ctl
+            .step_with(&sample, &forecast, limits)
+            .map_err(|e| ControllerError::Other(Box::new(e)))?;
+        if let Some(mpc) = &step.mpc {
+            let input = MpcInput {
+                xc: &step.estimate.xc,
+                xd: &step.estimate.xd,
+                params: &step.estimate.params,
+                u_prev: ctx.u_prev,
+                forecast: &forecast,
+            };
+            self.recorder.record(
+                ctx.k,
+                ctx.t_s,
+                self.ctl.mpc_settings(),
+                &input,
+                warm_start.as_ref(),
+                mpc,
+            )?;
+        }
+        let est = &step.estimate;
+        Ok(Decision {
+            mpc: step.mpc.as_ref().map(mpc_stats),
+            mhe: Some(SolveStats {
+                wall_ms: est.wall_time.as_secs_f64() * 1e3,
+                iterations: est.iterations,
+                status: est
+                    .status
+                    .map_or_else(|| "none".to_string(), |s| format!("{s:?}")),
+                warm: est.warm,
+            }),
+            fallback: step.mpc.as_ref().and_then(fallback_reason),
+            u: step.u,
+        })
     }
 
     fn defence_counts(&self) -> Option<DefenceCounts> {
-        Some(self.mhe.defence_counts().since(&self.defences_at_start))
+        Some(self.ctl.defence_counts().since(&self.defences_at_start))
     }
 }

@@ -32,7 +32,7 @@ pub use forecast::{Forecast, ForecastView};
 pub use kpi::{
     discomfort, percentile_sorted, savings_pct, DiscomfortMeter, IterationSpread, SolveLog, Spread,
 };
-pub use lbmpc::{learned_forecast, LbmpcController, LbmpcHandoff, MheIdentification, OfflineStart};
+pub use lbmpc::{bms_sample, learned_forecast, LbmpcController, MheIdentification};
 pub use mpc_controller::{comfort_nodes, plant_forecast, ExmpcController};
 pub use precontrol::{PreControl, PreControlOutcome, PreControlSpan, RbcPreControl};
 pub use progress::{

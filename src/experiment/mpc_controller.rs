@@ -1,6 +1,6 @@
 //! The economic MPC as a supervisory controller of the experiment: EXMPC (the plant's own
-//! equations and the true state). The learned-model variant (LBMPC) plugs in the same way
-//! with the MHE's estimate.
+//! equations and the true state), and what LBMPC's adapter shares with it: the instance
+//! recorder, the solve figures and the fallback reasons.
 
 use std::sync::Arc;
 
@@ -13,6 +13,7 @@ use crate::controller::RbcKind;
 use crate::mpc::{
     EconomicMpc, InputSource, ModelKind, MpcForecast, MpcInput, MpcInstance, MpcSettings, MpcStep,
 };
+use crate::nlp::WarmStart;
 use crate::plant::PlantModel;
 
 /// EXMPC's forecast: the plant's data vector [T_amb, I_facade, Q_occ, Q_other = 0] at every
@@ -47,19 +48,17 @@ fn other(e: impl std::error::Error + Send + Sync + 'static) -> ControllerError {
     ControllerError::Other(Box::new(e))
 }
 
-/// An economic MPC that writes its problem instances during a run (`--dump-instances`):
-/// every K-th step, with the warm start it began from and its result.
-pub(super) struct RecordedMpc {
-    pub(super) mpc: EconomicMpc,
+/// Writes an MPC's problem instances during a run (`--dump-instances`): every K-th step,
+/// with the warm start it began from and its result.
+pub(super) struct InstanceRecorder {
     building: Building,
     model: ModelKind,
     prefix: &'static str,
     dump: Option<InstanceDump>,
 }
 
-impl RecordedMpc {
+impl InstanceRecorder {
     pub(super) fn new(
-        mpc: EconomicMpc,
         setup: &ControllerSetup<'_>,
         model: ModelKind,
         prefix: &'static str,
@@ -68,7 +67,6 @@ impl RecordedMpc {
             std::fs::create_dir_all(&d.dir).map_err(other)?;
         }
         Ok(Self {
-            mpc,
             building: setup.env.building().clone(),
             model,
             prefix,
@@ -76,52 +74,45 @@ impl RecordedMpc {
         })
     }
 
-    /// One MPC step at sample `k` (time `t_s`), recorded if it is due.
-    pub(super) fn step(
-        &mut self,
+    /// Whether sample `k`'s instance is to be written (then take the warm start first).
+    pub(super) fn due(&self, k: usize) -> bool {
+        self.dump
+            .as_ref()
+            .is_some_and(|d| k.is_multiple_of(d.every.max(1)))
+    }
+
+    /// Writes sample `k`'s instance if it is due; `warm_start` is the one the step began
+    /// from (taken before it).
+    pub(super) fn record(
+        &self,
         k: usize,
         t_s: f64,
+        settings: &MpcSettings,
         input: &MpcInput<'_>,
-        max_iter: Option<u32>,
-    ) -> Result<MpcStep, ControllerError> {
-        let dump = self
-            .dump
-            .as_ref()
-            .filter(|d| k.is_multiple_of(d.every.max(1)));
-        let warm_start = dump.and_then(|_| self.mpc.next_warm_start());
-        let step = match max_iter {
-            None => self.mpc.step(input).map_err(other)?,
-            Some(m) => {
-                // A forced solver failure: this solve only, with a tiny iteration limit.
-                let saved = self.mpc.settings().clone();
-                let mut limited = saved.clone();
-                limited.ipopt = limited.ipopt.max_iter(m);
-                self.mpc.set_settings(limited);
-                let step = self.mpc.step(input);
-                self.mpc.set_settings(saved);
-                step.map_err(other)?
-            }
+        warm_start: Option<&WarmStart>,
+        step: &MpcStep,
+    ) -> Result<(), ControllerError> {
+        let Some(d) = self.dump.as_ref().filter(|_| self.due(k)) else {
+            return Ok(());
         };
-        if let Some(d) = dump {
-            let inst = MpcInstance::new(
-                &self.building,
-                self.model.clone(),
-                self.mpc.settings(),
-                t_s,
-                input,
-                warm_start.as_ref().filter(|_| step.warm),
-                Some(&step),
-            );
-            inst.write(d.dir.join(format!("{}-{k:05}.json", self.prefix)))
-                .map_err(other)?;
-        }
-        Ok(step)
+        let inst = MpcInstance::new(
+            &self.building,
+            self.model.clone(),
+            settings,
+            t_s,
+            input,
+            warm_start.filter(|_| step.warm),
+            Some(step),
+        );
+        inst.write(d.dir.join(format!("{}-{k:05}.json", self.prefix)))
+            .map_err(other)
     }
 }
 
 /// The exact-model MPC: plant equations, true plant state, RBC as the last fallback.
 pub struct ExmpcController {
-    mpc: RecordedMpc,
+    mpc: EconomicMpc,
+    recorder: InstanceRecorder,
     fallback: RbcController,
 }
 
@@ -132,9 +123,9 @@ impl ExmpcController {
         settings: MpcSettings,
     ) -> Result<Self, ControllerError> {
         let model = Arc::new(PlantModel::new(setup.plant_params.clone()));
-        let mpc = EconomicMpc::new(model, settings).map_err(other)?;
         Ok(Self {
-            mpc: RecordedMpc::new(mpc, setup, ModelKind::Plant, "exmpc")?,
+            mpc: EconomicMpc::new(model, settings).map_err(other)?,
+            recorder: InstanceRecorder::new(setup, ModelKind::Plant, "exmpc")?,
             fallback: RbcController::new(RbcKind::Paper, setup.env.n_zones()),
         })
     }
@@ -146,7 +137,7 @@ impl SupervisoryController for ExmpcController {
     }
 
     fn horizon(&self) -> usize {
-        self.mpc.mpc.settings().horizon
+        self.mpc.settings().horizon
     }
 
     fn decide(&mut self, ctx: &SampleContext<'_>) -> Result<Decision, ControllerError> {
@@ -158,48 +149,57 @@ impl SupervisoryController for ExmpcController {
             u_prev: ctx.u_prev,
             forecast: &forecast,
         };
+        let warm_start = self
+            .recorder
+            .due(ctx.k)
+            .then(|| self.mpc.next_warm_start())
+            .flatten();
         let step = self
             .mpc
-            .step(ctx.k, ctx.t_s, &input, ctx.solver_faults.mpc_max_iter)?;
-        decision_from_step(step, &mut self.fallback, ctx)
+            .step_limited(&input, ctx.solver_faults.mpc_max_iter)
+            .map_err(other)?;
+        self.recorder.record(
+            ctx.k,
+            ctx.t_s,
+            self.mpc.settings(),
+            &input,
+            warm_start.as_ref(),
+            &step,
+        )?;
+        let fallback = fallback_reason(&step);
+        let stats = mpc_stats(&step);
+        let u = match step.u {
+            Some(u) => u,
+            None => self.fallback.decide(ctx)?.u,
+        };
+        Ok(Decision {
+            u,
+            mpc: Some(stats),
+            mhe: None,
+            fallback,
+        })
     }
 }
 
-/// The input to apply after an MPC step: its optimal input, the shifted previous plan, or
-/// (with no plan left) the RBC's input; with the solve's statistics and the reason for any
-/// fallback.
-pub(super) fn decision_from_step(
-    step: MpcStep,
-    rbc: &mut RbcController,
-    ctx: &SampleContext<'_>,
-) -> Result<Decision, ControllerError> {
-    let stats = SolveStats {
+/// An MPC step's figures for the per-sample statistics.
+pub(super) fn mpc_stats(step: &MpcStep) -> SolveStats {
+    SolveStats {
         wall_ms: step.wall_time.as_secs_f64() * 1e3,
         iterations: step.iterations,
         status: format!("{:?}", step.status),
         warm: step.warm,
-    };
-    let (u, fallback) = match (step.u, step.source) {
-        (Some(u), InputSource::Optimal) => (u, None),
-        (Some(u), InputSource::ShiftedPlan(age)) => (
-            u,
-            Some(format!(
-                "{:?}: previous plan, {age} sample(s) old",
-                step.status
-            )),
-        ),
-        _ => {
-            let d = rbc.decide(ctx)?;
-            (
-                d.u,
-                Some(format!("{:?}: no plan left, RBC input", step.status)),
-            )
-        }
-    };
-    Ok(Decision {
-        u,
-        mpc: Some(stats),
-        mhe: None,
-        fallback,
-    })
+    }
+}
+
+/// Why an MPC step's input is a fallback (the shifted previous plan, or with no plan left
+/// the RBC's input), or `None` for its optimal input.
+pub(super) fn fallback_reason(step: &MpcStep) -> Option<String> {
+    match step.source {
+        InputSource::Optimal => None,
+        InputSource::ShiftedPlan(age) => Some(format!(
+            "{:?}: previous plan, {age} sample(s) old",
+            step.status
+        )),
+        InputSource::NoPlan => Some(format!("{:?}: no plan left, RBC input", step.status)),
+    }
 }

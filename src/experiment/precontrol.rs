@@ -3,12 +3,11 @@
 //! days before it that no controller's figures include. It brings the plant to the
 //! control start; the state it leaves is the same for every controller.
 //!
-//! [`PreControl`] is the hook: the identification phase (multisine excitation and MHE)
-//! implements it and hands its report (for `summary.json` under `identification`) and
-//! whatever the LBMPC needs (e.g. the running MHE) to the controllers' constructors.
+//! [`PreControl`] is the hook: the identification phase (the adaptive controller's
+//! multisine identification) implements it and hands its report (for `summary.json` under
+//! `identification`) and the identified controller to the controllers' constructors.
 
-use std::any::Any;
-
+use crate::adaptive::AdaptiveController;
 use crate::controller::{PaperRbcConfig, RbcKind};
 use crate::plant::{PlantMeasurement, Simulator};
 
@@ -40,8 +39,9 @@ pub struct PreControlOutcome {
     pub u_last: Vec<f64>,
     /// Report for `summary.json` under `identification`.
     pub identification: Option<serde_json::Value>,
-    /// State for the controllers' constructors (downcast by the one that knows it).
-    pub handoff: Option<Box<dyn Any + Send>>,
+    /// The adaptive controller after its identification samples, for LBMPC (each run
+    /// continues a clone of it).
+    pub handoff: Option<AdaptiveController>,
     /// Per-sample estimates of an identification phase (measured, true and estimated
     /// states), written to `identification.csv` for the estimation figure; empty otherwise.
     pub trace: Vec<crate::identification::SampleRecord>,

@@ -2,8 +2,6 @@
 //! run. The baselines are built in; the MPCs register their constructors here, and names
 //! that are planned but not built yet give a clear "not available yet" error.
 
-use std::any::Any;
-
 use crate::controller::RbcKind;
 use crate::plant::PlantParams;
 
@@ -20,8 +18,8 @@ pub struct ControllerSetup<'a> {
     pub dt_s: f64,
     /// The experiment's seed (for controllers with random initialisation).
     pub seed: u64,
-    /// Whatever the identification phase handed on (e.g. the running MHE), to downcast.
-    pub handoff: Option<&'a (dyn Any + Send)>,
+    /// The adaptive controller the identification phase handed on, if it ran.
+    pub handoff: Option<&'a crate::adaptive::AdaptiveController>,
     /// Where the optimising controllers write their problem instances, if asked to.
     pub dump_instances: Option<&'a super::InstanceDump>,
 }

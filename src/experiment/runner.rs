@@ -210,7 +210,7 @@ impl ControlRun<'_> {
             plant_params: self.env.plant_params(),
             dt_s: self.sim_at_start.config().dt_s,
             seed: self.seed,
-            handoff: self.outcome.handoff.as_deref(),
+            handoff: self.outcome.handoff.as_ref(),
             dump_instances: self.dump_instances.as_ref(),
         };
         let mut controller = registry.create(name, &setup).map_err(|e| (e, 0))?;

@@ -32,9 +32,9 @@ pub use reference::reference_params;
 
 use crate::building::BuildingError;
 use crate::excitation::Multisine;
-use crate::mhe::{MheError, MovingHorizonEstimator};
+use crate::mhe::{MheError, MheEstimate, MovingHorizonEstimator};
 use crate::model::learned::SimulationError;
-use crate::model::MapForm;
+use crate::model::{LearnedModel, MapForm};
 use crate::plant::SimError;
 
 /// Errors that stop an identification run.
@@ -65,6 +65,9 @@ pub enum IdentificationError {
     /// The historical log of an offline start is unusable.
     #[error(transparent)]
     History(#[from] HistoryError),
+    /// The identifier (e.g. the adaptive controller) failed.
+    #[error("identifier: {0}")]
+    Identifier(Box<dyn std::error::Error + Send + Sync>),
     /// A configuration value is unusable.
     #[error("identification config `{field}` = {value}: {reason}")]
     Config {
@@ -221,6 +224,56 @@ struct Pending {
     dist: Vec<f64>,
 }
 
+/// What an identification run drives each sample: an estimator and the input it applies
+/// until the next sample (the standalone study's MHE under a multisine, or the adaptive
+/// controller in its identification phase).
+pub trait Identifier {
+    /// The model whose predictions are scored.
+    fn model(&self) -> &LearnedModel;
+    /// Sample time, s.
+    fn dt_s(&self) -> f64;
+    /// The current parameter estimate.
+    fn params(&self) -> &[f64];
+    /// The sample at `t_s`: estimates from `y` = [T_z (n), T_sc, T_sh (n)] (NaN where
+    /// missing) and `d` = [T_amb, GHI, Q_occ (n)]; returns the estimate and the input.
+    fn identify(
+        &mut self,
+        t_s: f64,
+        y: &[f64],
+        d: &[f64],
+    ) -> Result<(MheEstimate, Vec<f64>), IdentificationError>;
+}
+
+/// The standalone study's identifier: the MHE, with the multisine as the input.
+struct ExcitedMhe<'a> {
+    mhe: &'a mut MovingHorizonEstimator,
+    excitation: &'a Multisine,
+    u_prev: Option<Vec<f64>>,
+}
+
+impl Identifier for ExcitedMhe<'_> {
+    fn model(&self) -> &LearnedModel {
+        self.mhe.model()
+    }
+    fn dt_s(&self) -> f64 {
+        self.mhe.settings().dt_s
+    }
+    fn params(&self) -> &[f64] {
+        self.mhe.params()
+    }
+    fn identify(
+        &mut self,
+        t_s: f64,
+        y: &[f64],
+        d: &[f64],
+    ) -> Result<(MheEstimate, Vec<f64>), IdentificationError> {
+        let est = self.mhe.step(y, d, self.u_prev.as_deref())?;
+        let u = self.excitation.input(t_s);
+        self.u_prev = Some(u.clone());
+        Ok((est, u))
+    }
+}
+
 /// Runs the MHE on `plant` under `excitation` for `config.samples` samples.
 pub fn run_identification(
     plant: &mut dyn IdentificationPlant,
@@ -228,15 +281,20 @@ pub fn run_identification(
     mhe: &mut MovingHorizonEstimator,
     config: &IdentificationConfig,
 ) -> Result<IdentificationRun, IdentificationError> {
-    run_identification_with(plant, excitation, mhe, config, &mut |_| {})
+    let mut identifier = ExcitedMhe {
+        mhe,
+        excitation,
+        u_prev: None,
+    };
+    run_identification_with(plant, &mut identifier, config, &mut |_| {})
 }
 
-/// [`run_identification`], calling `on_sample(k)` after sample `k` is done (progress of a
-/// long run; it cannot change the result).
+/// Runs `identifier` on `plant` for `config.samples` samples and scores it, calling
+/// `on_sample(k)` after sample `k` is done (progress of a long run; it cannot change the
+/// result).
 pub fn run_identification_with(
     plant: &mut dyn IdentificationPlant,
-    excitation: &Multisine,
-    mhe: &mut MovingHorizonEstimator,
+    identifier: &mut dyn Identifier,
     config: &IdentificationConfig,
     on_sample: &mut dyn FnMut(usize),
 ) -> Result<IdentificationRun, IdentificationError> {
@@ -255,9 +313,9 @@ pub fn run_identification_with(
         });
     }
     let n = plant.n_zones();
-    let dt_s = mhe.settings().dt_s;
+    let dt_s = identifier.dt_s();
     let h = config.prediction_horizon;
-    let model = mhe.model().clone();
+    let model = identifier.model().clone();
     let mut mask_rng = ChaCha8Rng::seed_from_u64(config.missing_seed);
     let mut pending: VecDeque<Pending> = VecDeque::with_capacity(h + 1);
     let mut exact_hist: VecDeque<Vec<f64>> = VecDeque::with_capacity(h + 1);
@@ -265,7 +323,6 @@ pub fn run_identification_with(
     let mut records = Vec::new();
     let mut solves = Vec::new();
     let mut sample = plant.measure()?;
-    let mut u_prev: Option<Vec<f64>> = None;
     for k in 0..config.samples {
         let t_s = plant.time_s();
         let d = plant.model_disturbance(t_s);
@@ -277,7 +334,7 @@ pub fn run_identification_with(
                 }
             }
         }
-        let est = mhe.step(&y, &d, u_prev.as_deref())?;
+        let (est, u) = identifier.identify(t_s, &y, &d)?;
         if est.status.is_some() {
             solves.push((
                 est.wall_time.as_secs_f64() * 1e3,
@@ -285,7 +342,6 @@ pub fn run_identification_with(
                 est.accepted,
             ));
         }
-        let u = excitation.input(t_s);
         if config.record_samples {
             records.push(SampleRecord {
                 k,
@@ -332,7 +388,6 @@ pub fn run_identification_with(
             dist: d,
         });
         sample = plant.advance(&u)?;
-        u_prev = Some(u);
         on_sample(k);
     }
     let rmse: Vec<f64> = predictions.iter().map(|r| r.rmse_zones_t_sc_k).collect();
@@ -363,7 +418,7 @@ pub fn run_identification_with(
             })
             .collect(),
         mhe: solve_stats(&solves),
-        final_params: mhe.params().to_vec(),
+        final_params: identifier.params().to_vec(),
     };
     Ok(IdentificationRun { report, records })
 }

@@ -141,7 +141,9 @@ pub struct MpcSnapshot {
     pub plan_age: usize,
 }
 
-/// The economic MPC with its warm start and fallback plan.
+/// The economic MPC with its warm start and fallback plan (a clone continues exactly
+/// like the original: the adaptive controller is handed over that way).
+#[derive(Clone)]
 pub struct EconomicMpc {
     model: Arc<dyn HvacModel>,
     settings: MpcSettings,
@@ -370,6 +372,23 @@ impl EconomicMpc {
                 );
             }
         }
+    }
+
+    /// As [`step`](Self::step), with Ipopt's iteration limit replaced by `max_iter` for
+    /// this solve only (fault injection: forced solver failures).
+    pub fn step_limited(
+        &mut self,
+        input: &MpcInput<'_>,
+        max_iter: Option<u32>,
+    ) -> Result<MpcStep, MpcError> {
+        let Some(m) = max_iter else {
+            return self.step(input);
+        };
+        let saved = self.settings.ipopt.clone();
+        self.settings.ipopt = saved.clone().max_iter(m);
+        let step = self.step(input);
+        self.settings.ipopt = saved;
+        step
     }
 
     /// One MPC step: load the data, solve (warm or cold), and choose the input to apply.

@@ -26,6 +26,7 @@ pub enum OutputLimit {
 }
 
 /// The MPC's NLP with handles to the data that change from sample to sample.
+#[derive(Clone)]
 pub struct MpcProblem {
     /// The transcribed NLP.
     pub nlp: CollocationNlp,

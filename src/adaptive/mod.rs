@@ -1,0 +1,491 @@
+//! The adaptive controller, the one implementation of the paper's Algorithm 1: call
+//! [`AdaptiveController::step`] once per sample with that sample's BMS measurements and
+//! the forecast; it runs the MHE on the newest window (states and all parameters), then —
+//! after its identification phase — the economic MPC on the freshly identified model, and
+//! returns the setpoints to apply with what it did. While identifying it applies its
+//! excitation (a multisine or the RBC); with no plan left it applies the RBC. It knows
+//! nothing of the simulator (the experiment's LBMPC is an adapter around it). Its whole
+//! state can be saved to a file and resumed, so a restarted service loses nothing.
+//!
+//! ```no_run
+//! use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings, BmsSample};
+//! use lbmpc::building::Building;
+//! use lbmpc::mpc::MpcForecast;
+//!
+//! let building = Building::office5();
+//! let mut ctl = AdaptiveController::new(&building, AdaptiveSettings::default(), 1)?;
+//! // Each sample (every 5 minutes) the service reads the BMS (NaN where a sensor is out)...
+//! let sample = BmsSample {
+//!     t_s: 0.0,
+//!     t_zone_c: vec![23.1, 23.4, 23.9, 23.2, 22.8],
+//!     t_sc_c: 13.2,
+//!     t_sh_c: vec![13.5, 13.6, f64::NAN, 13.4, 13.3],
+//!     occupied: true,
+//!     comfort_c: (21.0, 24.0),
+//! };
+//! // ...and builds the forecast of the next N = 48 samples: [T_amb, GHI, Q_occ per zone]
+//! // per node, the comfort band and the cooling-supply upper limit.
+//! let forecast = MpcForecast {
+//!     disturbances: vec![vec![30.0, 600.0, 5200.0, 3300.0, 5200.0, 3300.0, 24800.0]; 49],
+//!     comfort_c: vec![(21.0, 24.0); 49],
+//!     t_sc_upper_c: vec![20.0; 49],
+//! };
+//! let out = ctl.step(&sample, &forecast)?;
+//! println!("apply T_cs = {:.1} °C, T_zs = {:?}", out.u[0], &out.u[1..]);
+//! ctl.save("controller-state.json")?; // a restarted service resumes with load()
+//! # Ok::<(), lbmpc::adaptive::AdaptiveError>(())
+//! ```
+
+mod settings;
+mod state;
+mod trust_region;
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+pub use settings::{AdaptiveSettings, Excitation, Identification, IterationLimits};
+pub use state::{AdaptiveState, ADAPTIVE_STATE_SCHEMA};
+pub use trust_region::InputRange;
+
+use crate::building::Building;
+use crate::controller::{PaperRbcConfig, Rbc, RbcKind, RbcObservation, RuleBasedController};
+use crate::excitation::{ExcitationError, Multisine};
+use crate::identification::{offline_fit, BmsLog, IdentificationError, OfflineFit};
+use crate::mhe::{DefenceCounts, MheError, MheEstimate, MovingHorizonEstimator};
+use crate::model::{LearnedModel, LearnedModelSpec};
+use crate::mpc::{EconomicMpc, InputSource, MpcError, MpcForecast, MpcInput, MpcSettings, MpcStep};
+use crate::nlp::WarmStart;
+
+/// One sample of building-management data (NaN marks a missing value).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BmsSample {
+    /// Time, s (any origin; the multisine's clock and the RBC's dwell).
+    pub t_s: f64,
+    /// Zone temperatures T_z,i, °C.
+    pub t_zone_c: Vec<f64>,
+    /// Cooling-coil supply temperature T_sc, °C.
+    pub t_sc_c: f64,
+    /// Reheat supply temperatures T_sh,i, °C.
+    pub t_sh_c: Vec<f64>,
+    /// Occupied hours (the RBC's supply setpoint).
+    pub occupied: bool,
+    /// The comfort band (T_heat, T_cool) in force now, °C (the RBC's setpoints).
+    pub comfort_c: (f64, f64),
+}
+
+/// What one step did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AdaptiveStep {
+    /// Setpoints to apply over the next sample, [T_cs, T_zs,1..n], °C.
+    pub u: Vec<f64>,
+    /// True while identifying: `u` is the excitation's.
+    pub identifying: bool,
+    /// Where the MPC's input came from; `None` while identifying.
+    pub source: Option<InputSource>,
+    /// True when the MPC had no plan left and the RBC's input was applied.
+    pub rbc_fallback: bool,
+    /// The estimator's step: state, parameters, status, iterations, wall time.
+    pub estimate: MheEstimate,
+    /// The MPC's step, once the MPC runs.
+    pub mpc: Option<MpcStep>,
+}
+
+/// Errors of the adaptive controller (solver failures are not errors: they fall back).
+#[derive(Debug, thiserror::Error)]
+pub enum AdaptiveError {
+    /// The learned model could not be built for the building.
+    #[error(transparent)]
+    Model(#[from] crate::model::learned::LearnedModelError),
+    /// The estimator refused its input.
+    #[error(transparent)]
+    Mhe(#[from] MheError),
+    /// The MPC refused its input.
+    #[error(transparent)]
+    Mpc(#[from] MpcError),
+    /// The multisine's settings are invalid.
+    #[error(transparent)]
+    Excitation(#[from] ExcitationError),
+    /// The offline start failed (log too short, estimator refused it).
+    #[error("offline start: {0}")]
+    OfflineStart(#[from] IdentificationError),
+    /// A measurement or input vector has the wrong length.
+    #[error("`{what}` has {got} values, the building has {want} zones")]
+    Shape {
+        /// Which vector.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The zone count.
+        want: usize,
+    },
+    /// The MPC's input bounds and the trust region do not overlap.
+    #[error("{what}: the MPC's bounds {bounds:?} °C and the identification's range {range:?} °C do not overlap")]
+    TrustRegion {
+        /// Which input.
+        what: &'static str,
+        /// The MPC's bounds.
+        bounds: (f64, f64),
+        /// The trust region.
+        range: (f64, f64),
+    },
+    /// The RBC refused its input.
+    #[error(transparent)]
+    Rbc(#[from] crate::controller::RbcError),
+    /// The state file could not be read or written.
+    #[error("adaptive state {path}: {message}")]
+    State {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// The offline start: fit the parameters to a historical log before the first sample
+/// (module `identification::history`).
+#[derive(Debug, Clone)]
+pub struct OfflineStart {
+    /// Historical BMS samples.
+    pub log: BmsLog,
+    /// Replays of the log through the MHE.
+    pub passes: usize,
+}
+
+/// MHE + economic MPC on the learned model, one call per sample. A clone continues
+/// exactly like the original.
+#[derive(Clone)]
+pub struct AdaptiveController {
+    model: LearnedModel,
+    settings: AdaptiveSettings,
+    seed: u64,
+    multisine: Option<Multisine>,
+    input_range: InputRange,
+    mhe: MovingHorizonEstimator,
+    mpc: EconomicMpc,
+    rbc: Rbc,
+    samples: usize,
+    u_prev: Option<Vec<f64>>,
+}
+
+impl AdaptiveController {
+    /// A controller for `building` whose parameters start random; `seed` draws them
+    /// (docs/design.md §7) and the multisine's phases.
+    pub fn new(
+        building: &Building,
+        settings: AdaptiveSettings,
+        seed: u64,
+    ) -> Result<Self, AdaptiveError> {
+        let model = LearnedModel::new(LearnedModelSpec::from_building(building, settings.form))?;
+        let p0 = model.random_params(seed);
+        Self::from_parts(model, settings, p0, seed)
+    }
+
+    /// As [`new`](Self::new), with the random parameters first fitted to `offline.log`;
+    /// `disturbance(t_s)` gives the learned model's d = [T_amb, GHI, Q_occ (n)] at the log's
+    /// times. Returns the fit's report too.
+    pub fn with_offline_start(
+        building: &Building,
+        settings: AdaptiveSettings,
+        seed: u64,
+        offline: &OfflineStart,
+        disturbance: &dyn Fn(f64) -> Vec<f64>,
+    ) -> Result<(Self, OfflineFit), AdaptiveError> {
+        let model = LearnedModel::new(LearnedModelSpec::from_building(building, settings.form))?;
+        let p0 = model.random_params(seed);
+        let fit = offline_fit(
+            &model,
+            &settings.mhe,
+            &p0,
+            &offline.log,
+            disturbance,
+            offline.passes,
+        )?;
+        let ctl = Self::from_parts(model, settings, fit.params.clone(), seed)?;
+        Ok((ctl, fit))
+    }
+
+    /// A controller whose parameters start at `p0` (an offline estimate, say); `seed`
+    /// draws the multisine's phases.
+    pub fn from_parts(
+        model: LearnedModel,
+        settings: AdaptiveSettings,
+        p0: Vec<f64>,
+        seed: u64,
+    ) -> Result<Self, AdaptiveError> {
+        let mhe = MovingHorizonEstimator::new(model.clone(), settings.mhe.clone(), p0)?;
+        let input_range = initial_range(&settings);
+        Self::assemble(model, settings, seed, input_range, mhe, 0, None)
+    }
+
+    /// Builds the parts that follow from the settings; the MPC starts cold.
+    fn assemble(
+        model: LearnedModel,
+        settings: AdaptiveSettings,
+        seed: u64,
+        input_range: InputRange,
+        mhe: MovingHorizonEstimator,
+        samples: usize,
+        u_prev: Option<Vec<f64>>,
+    ) -> Result<Self, AdaptiveError> {
+        let n = model.n_zones();
+        let multisine = match &settings.identification.excitation {
+            Excitation::Multisine(s) => Some(Multisine::with_settings(n, seed, s.clone())?),
+            Excitation::Rbc => None,
+        };
+        let mpc_settings = effective_mpc(&settings, &input_range, samples)?;
+        let mpc = EconomicMpc::new(Arc::new(model.clone()), mpc_settings)?;
+        Ok(Self {
+            rbc: Rbc::new(RbcKind::Paper, n),
+            model,
+            settings,
+            seed,
+            multisine,
+            input_range,
+            mhe,
+            mpc,
+            samples,
+            u_prev,
+        })
+    }
+
+    /// The same controller with other MPC settings (a new MPC, cold, narrowed to the trust
+    /// region): e.g. the experiment choosing LBMPC's tuning after identification.
+    pub fn with_mpc_settings(mut self, mpc: MpcSettings) -> Result<Self, AdaptiveError> {
+        self.settings.mpc = mpc;
+        let settings = effective_mpc(&self.settings, &self.input_range, self.samples)?;
+        self.mpc = EconomicMpc::new(Arc::new(self.model.clone()), settings)?;
+        Ok(self)
+    }
+
+    /// The same controller taking over from setpoints `u` already in force (a service
+    /// starting beside a running BMS): the MPC's first move penalty starts from them.
+    pub fn with_input_in_force(mut self, u: Vec<f64>) -> Result<Self, AdaptiveError> {
+        let want = self.model.n_zones();
+        if u.len() != want + 1 {
+            return Err(AdaptiveError::Shape {
+                what: "input in force",
+                got: u.len().saturating_sub(1),
+                want,
+            });
+        }
+        self.u_prev = Some(u);
+        Ok(self)
+    }
+
+    /// The current parameter estimate.
+    pub fn params(&self) -> &[f64] {
+        self.mhe.params()
+    }
+
+    /// The learned model.
+    pub fn model(&self) -> &LearnedModel {
+        &self.model
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &AdaptiveSettings {
+        &self.settings
+    }
+
+    /// The MPC's settings in force (input bounds narrowed to the trust region once the MPC
+    /// runs).
+    pub fn mpc_settings(&self) -> &MpcSettings {
+        self.mpc.settings()
+    }
+
+    /// The trust region so far.
+    pub fn input_range(&self) -> &InputRange {
+        &self.input_range
+    }
+
+    /// The warm start the next MPC step will begin from, if any (for instance files).
+    pub fn next_mpc_warm_start(&self) -> Option<WarmStart> {
+        self.mpc.next_warm_start()
+    }
+
+    /// How often each of the estimator's defences has acted so far.
+    pub fn defence_counts(&self) -> &DefenceCounts {
+        self.mhe.defence_counts()
+    }
+
+    /// Samples processed so far.
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+
+    /// Whether the next sample is still an identification sample.
+    pub fn identifying(&self) -> bool {
+        self.samples < self.settings.identification.samples
+    }
+
+    /// The input applied over the last sample (or the one in force before the first).
+    pub fn last_input(&self) -> Option<&[f64]> {
+        self.u_prev.as_deref()
+    }
+
+    /// One sample: estimate, then excite (identification) or optimise; `forecast` holds the
+    /// learned model's disturbances [T_amb, GHI, Q_occ (n)] at nodes 0..=N from now, the
+    /// comfort band and T_sc^u per node (while identifying only node 0 is read).
+    pub fn step(
+        &mut self,
+        sample: &BmsSample,
+        forecast: &MpcForecast,
+    ) -> Result<AdaptiveStep, AdaptiveError> {
+        self.step_with(sample, forecast, IterationLimits::default())
+    }
+
+    /// As [`step`](Self::step), with the solves' iteration limits forced by `limits`.
+    pub fn step_with(
+        &mut self,
+        sample: &BmsSample,
+        forecast: &MpcForecast,
+        limits: IterationLimits,
+    ) -> Result<AdaptiveStep, AdaptiveError> {
+        let n = self.model.n_zones();
+        for (what, got) in [
+            ("t_zone_c", sample.t_zone_c.len()),
+            ("t_sh_c", sample.t_sh_c.len()),
+        ] {
+            if got != n {
+                return Err(AdaptiveError::Shape { what, got, want: n });
+            }
+        }
+        let mut y = sample.t_zone_c.clone();
+        y.push(sample.t_sc_c);
+        y.extend_from_slice(&sample.t_sh_c);
+        let d0 = forecast.disturbances.first().ok_or(MpcError::Shape {
+            what: "forecast.disturbances",
+            got: 0,
+            want: self.settings.mpc.horizon + 1,
+        })?;
+        let estimate =
+            self.mhe
+                .step_limited(&y, d0, self.u_prev.as_deref(), limits.mhe_max_iter)?;
+        let identifying = self.identifying();
+        let (u, mpc) = if identifying {
+            (self.excite(sample)?, None)
+        } else {
+            if self.samples == self.settings.identification.samples {
+                // The first MPC sample: the trust region is complete now.
+                let settings = effective_mpc(&self.settings, &self.input_range, self.samples)?;
+                if &settings != self.mpc.settings() {
+                    self.mpc.set_settings(settings);
+                }
+            }
+            let u_prev = self.u_prev.clone().unwrap_or_else(|| self.rest_input());
+            let step = self.mpc.step_limited(
+                &MpcInput {
+                    xc: &estimate.xc,
+                    xd: &estimate.xd,
+                    params: &estimate.params,
+                    u_prev: &u_prev,
+                    forecast,
+                },
+                limits.mpc_max_iter,
+            )?;
+            let u = match &step.u {
+                Some(u) => u.clone(),
+                None => self.rbc_input(sample)?,
+            };
+            (u, Some(step))
+        };
+        self.samples += 1;
+        self.u_prev = Some(u.clone());
+        Ok(AdaptiveStep {
+            u,
+            identifying,
+            source: mpc.as_ref().map(|s| s.source),
+            rbc_fallback: mpc.as_ref().is_some_and(|s| s.u.is_none()),
+            estimate,
+            mpc,
+        })
+    }
+
+    /// The excitation's input at this sample; the RBC's also widens the trust region.
+    fn excite(&mut self, sample: &BmsSample) -> Result<Vec<f64>, AdaptiveError> {
+        match &self.multisine {
+            Some(m) => Ok(m.input(sample.t_s)),
+            None => {
+                let u = self.rbc_input(sample)?;
+                self.input_range.cover(&u);
+                Ok(u)
+            }
+        }
+    }
+
+    /// The paper's RBC on the measured zones and the band in force.
+    fn rbc_input(&mut self, sample: &BmsSample) -> Result<Vec<f64>, AdaptiveError> {
+        let n = self.model.n_zones();
+        Ok(self.rbc.decide(&RbcObservation {
+            t_s: sample.t_s,
+            t_zone_c: &sample.t_zone_c,
+            t_heat_c: &vec![sample.comfort_c.0; n],
+            t_cool_c: &vec![sample.comfort_c.1; n],
+            occupied: sample.occupied,
+        })?)
+    }
+
+    /// Coil at its setback, reheat closed: the input assumed before the first sample.
+    fn rest_input(&self) -> Vec<f64> {
+        PaperRbcConfig::default().rest_input(self.model.n_zones())
+    }
+
+    /// The whole state, for `save` or a database.
+    pub fn state(&self) -> AdaptiveState {
+        AdaptiveState {
+            schema: ADAPTIVE_STATE_SCHEMA.to_string(),
+            provenance: crate::Provenance::current(),
+            spec: self.model.spec().clone(),
+            settings: self.settings.clone(),
+            seed: self.seed,
+            input_range: self.input_range,
+            mhe: self.mhe.snapshot(),
+            mpc: self.mpc.snapshot(),
+            samples: self.samples,
+            u_prev: self.u_prev.clone(),
+        }
+    }
+
+    /// A controller that continues from `state` exactly as the one that saved it.
+    pub fn from_state(state: AdaptiveState) -> Result<Self, AdaptiveError> {
+        let model = LearnedModel::new(state.spec)?;
+        let mhe =
+            MovingHorizonEstimator::restore(model.clone(), state.settings.mhe.clone(), state.mhe)?;
+        let mut ctl = Self::assemble(
+            model,
+            state.settings,
+            state.seed,
+            state.input_range,
+            mhe,
+            state.samples,
+            state.u_prev,
+        )?;
+        ctl.mpc.restore(state.mpc);
+        Ok(ctl)
+    }
+}
+
+/// The trust region before the first sample: a multisine's clipping range, or (the RBC)
+/// nothing yet.
+fn initial_range(settings: &AdaptiveSettings) -> InputRange {
+    match &settings.identification.excitation {
+        Excitation::Multisine(s) => InputRange::of_multisine(s),
+        Excitation::Rbc => InputRange::nothing(),
+    }
+}
+
+/// The MPC settings in force after `samples` samples: narrowed to the trust region, except
+/// while an RBC identification has not finished covering it (and with no RBC samples at
+/// all, where there is none).
+fn effective_mpc(
+    settings: &AdaptiveSettings,
+    range: &InputRange,
+    samples: usize,
+) -> Result<MpcSettings, AdaptiveError> {
+    let id = &settings.identification;
+    match id.excitation {
+        Excitation::Rbc if id.samples == 0 || samples < id.samples => Ok(settings.mpc.clone()),
+        _ => range.narrow(&settings.mpc),
+    }
+}

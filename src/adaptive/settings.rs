@@ -1,0 +1,74 @@
+//! What the adaptive controller is told: the model form, the estimator, the MPC and how it
+//! identifies before the MPC takes over (docs/design.md §10).
+
+use serde::{Deserialize, Serialize};
+
+use crate::excitation::MultisineSettings;
+use crate::mhe::MheSettings;
+use crate::model::MapForm;
+use crate::mpc::MpcSettings;
+
+/// Settings of the adaptive controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AdaptiveSettings {
+    /// The learned model's map form.
+    pub form: MapForm,
+    /// The estimator.
+    pub mhe: MheSettings,
+    /// The economic MPC. Its input bounds are narrowed to the identification's trust
+    /// region ([`super::InputRange`]) before it runs.
+    pub mpc: MpcSettings,
+    /// How the controller identifies before the MPC takes over.
+    pub identification: Identification,
+}
+
+impl Default for AdaptiveSettings {
+    fn default() -> Self {
+        Self {
+            form: MapForm::Bounded,
+            mhe: MheSettings::default(),
+            mpc: MpcSettings::learned().comfort_backoff(MpcSettings::LEARNED_COMFORT_BACKOFF_K),
+            identification: Identification::default(),
+        }
+    }
+}
+
+/// The identification phase: `samples` samples of the estimator under `excitation` before
+/// the MPC takes over (0: the MPC from the first sample, e.g. after an offline start).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Identification {
+    /// Samples to identify for.
+    pub samples: usize,
+    /// The input applied meanwhile; it also fixes the MPC's trust region.
+    pub excitation: Excitation,
+}
+
+impl Default for Identification {
+    fn default() -> Self {
+        Self {
+            samples: 0,
+            excitation: Excitation::Multisine(MultisineSettings::default()),
+        }
+    }
+}
+
+/// The input applied while identifying.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Excitation {
+    /// The docs/design.md §10 multisine (phases from the controller's seed), through the
+    /// plant's PI loops. Its clipping range is the trust region: the data reaches it by
+    /// design, even with no identification samples (the model form is tuned for it).
+    Multisine(MultisineSettings),
+    /// The paper's RBC: the trust region is the range of the inputs it applied.
+    Rbc,
+}
+
+/// Ipopt iteration limits forced on one sample's solves (`None`: the configured ones);
+/// the experiment's solver-fault injection uses them.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct IterationLimits {
+    /// For the MHE solve.
+    pub mhe_max_iter: Option<u32>,
+    /// For the MPC solve.
+    pub mpc_max_iter: Option<u32>,
+}
