@@ -262,7 +262,7 @@ fn a_failed_solve_falls_back_to_the_shifted_plan_then_reports_no_plan() {
     let mut failing = mpc.settings().clone();
     failing.ipopt = failing.ipopt.max_iter(1);
     failing.warm_start = false;
-    mpc.set_settings(failing);
+    mpc.set_settings(failing).unwrap();
     let mut u = ok.u.clone().unwrap();
     let mut sources = Vec::new();
     for k in 1..=4 {

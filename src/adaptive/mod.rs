@@ -370,7 +370,7 @@ impl AdaptiveController {
                 // The first MPC sample: the trust region is complete now.
                 let settings = effective_mpc(&self.settings, &self.input_range, self.samples)?;
                 if &settings != self.mpc.settings() {
-                    self.mpc.set_settings(settings);
+                    self.mpc.set_settings(settings)?;
                 }
             }
             let u_prev = self.u_prev.clone().unwrap_or_else(|| self.rest_input());

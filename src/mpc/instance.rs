@@ -80,10 +80,6 @@ fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> 
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
-/// Largest `settings.elements_per_sample` an instance may ask for (the runs use 1-2; more
-/// only makes an NLP too large to build).
-pub const MAX_ELEMENTS_PER_SAMPLE: usize = 64;
-
 impl From<&MpcStep> for InstanceSolution {
     fn from(s: &MpcStep) -> Self {
         Self {
@@ -348,43 +344,16 @@ impl MpcInstance {
         };
 
         let st = &self.settings;
-        if st.horizon == 0 {
-            return Err(bad("settings.horizon", "0".into(), "must be at least 1"));
+        if let Err(e) = st.validate() {
+            return Err(match e {
+                MpcError::Setting {
+                    field,
+                    value,
+                    reason,
+                } => bad(&format!("settings.{field}"), value, &reason),
+                other => bad("settings", String::new(), &other.to_string()),
+            });
         }
-        if !(crate::collocation::radau::MIN_DEGREE..=crate::collocation::radau::MAX_DEGREE)
-            .contains(&st.degree)
-        {
-            return Err(bad(
-                "settings.degree",
-                st.degree.to_string(),
-                &format!(
-                    "must lie in {}..={}",
-                    crate::collocation::radau::MIN_DEGREE,
-                    crate::collocation::radau::MAX_DEGREE
-                ),
-            ));
-        }
-        if !(1..=MAX_ELEMENTS_PER_SAMPLE).contains(&st.elements_per_sample) {
-            return Err(bad(
-                "settings.elements_per_sample",
-                st.elements_per_sample.to_string(),
-                &format!("must lie in 1..={MAX_ELEMENTS_PER_SAMPLE}"),
-            ));
-        }
-        let positive = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(field, v.to_string(), "must be finite and > 0"))
-            }
-        };
-        let non_negative = |field: &str, v: f64| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(bad(field, v.to_string(), "must be finite and >= 0"))
-            }
-        };
         let finite = |field: &str, v: f64| {
             if v.is_finite() {
                 Ok(())
@@ -403,14 +372,6 @@ impl MpcInstance {
                 ))
             }
         };
-        positive("settings.dt_s", st.dt_s)?;
-        non_negative("settings.r_kwh_per_k2", st.r_kwh_per_k2)?;
-        non_negative("settings.rho_kwh_per_k", st.rho_kwh_per_k)?;
-        non_negative("settings.comfort_backoff_k", st.comfort_backoff_k)?;
-        interval("settings.t_cs_bounds_c", st.t_cs_bounds_c)?;
-        interval("settings.t_zs_bounds_c", st.t_zs_bounds_c)?;
-        finite("settings.t_sc_min_c", st.t_sc_min_c)?;
-        finite("settings.t_sh_max_c", st.t_sh_max_c)?;
 
         let inp = &self.input;
         finite("input.t_s", inp.t_s)?;

@@ -14,7 +14,7 @@ pub use instance::{
     MPC_INSTANCE_SCHEMA,
 };
 pub use problem::{MpcProblem, OutputLimit, J_PER_KWH};
-pub use settings::MpcSettings;
+pub use settings::{MpcSettings, MAX_ELEMENTS_PER_SAMPLE};
 
 use crate::model::HvacModel;
 use crate::nlp::{self, SolveControl, SolveStats, SolveStatus, StartPoint, WarmStart};
@@ -114,9 +114,20 @@ pub enum MpcError {
         /// Which setting.
         field: &'static str,
         /// Its value.
-        value: f64,
+        value: String,
         /// What it must be.
-        reason: &'static str,
+        reason: String,
+    },
+    /// A settings change would change the NLP's shape (build a new MPC for that).
+    #[error(
+        "MPC settings change (horizon, degree, elements per sample) {built:?} -> {asked:?}: \
+         the problem shape is fixed when the MPC is built"
+    )]
+    ShapeChange {
+        /// The shape the MPC was built with.
+        built: (usize, usize, usize),
+        /// The shape asked for.
+        asked: (usize, usize, usize),
     },
     /// An input is not finite.
     #[error("MPC input `{what}` is not finite at index {index}")]
@@ -158,14 +169,7 @@ pub struct EconomicMpc {
 impl EconomicMpc {
     /// Builds the MPC's NLP once for `model` and `settings`.
     pub fn new(model: Arc<dyn HvacModel>, settings: MpcSettings) -> Result<Self, MpcError> {
-        let b = settings.comfort_backoff_k;
-        if !(b.is_finite() && b >= 0.0) {
-            return Err(MpcError::Setting {
-                field: "comfort_backoff_k",
-                value: b,
-                reason: "must be finite and non-negative",
-            });
-        }
+        settings.validate()?;
         let mut problem = MpcProblem::new(model.as_ref(), &settings)?;
         problem.set_input_bounds(settings.t_cs_bounds_c, settings.t_zs_bounds_c);
         Ok(Self {
@@ -185,24 +189,20 @@ impl EconomicMpc {
     }
 
     /// Replaces the settings that can change between solves (weights and bounds are
-    /// loaded each step; the shape — horizon, degree, elements — must stay the same).
-    pub fn set_settings(&mut self, settings: MpcSettings) {
-        assert_eq!(
-            (
-                settings.horizon,
-                settings.degree,
-                settings.elements_per_sample
-            ),
-            (
-                self.settings.horizon,
-                self.settings.degree,
-                self.settings.elements_per_sample
-            ),
-            "the problem shape is fixed when the MPC is built"
-        );
+    /// loaded each step). The shape — horizon, degree, elements — is fixed when the MPC is
+    /// built: a change of it is an error, and the settings stay as they were.
+    pub fn set_settings(&mut self, settings: MpcSettings) -> Result<(), MpcError> {
+        settings.validate()?;
+        if settings.shape() != self.settings.shape() {
+            return Err(MpcError::ShapeChange {
+                built: self.settings.shape(),
+                asked: settings.shape(),
+            });
+        }
         self.problem
             .set_input_bounds(settings.t_cs_bounds_c, settings.t_zs_bounds_c);
         self.settings = settings;
+        Ok(())
     }
 
     /// The underlying problem (for instance files, derivative checks and sizes).

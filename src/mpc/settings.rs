@@ -4,6 +4,12 @@ use std::time::Duration;
 
 use crate::nlp::IpoptOptions;
 
+use super::MpcError;
+
+/// Largest `elements_per_sample` the settings may ask for (the runs use 1-2; more only
+/// makes an NLP too large to build).
+pub const MAX_ELEMENTS_PER_SAMPLE: usize = 64;
+
 /// Settings of the economic MPC. Defaults are docs/design.md §8's.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MpcSettings {
@@ -85,6 +91,74 @@ impl Default for MpcSettings {
 }
 
 impl MpcSettings {
+    /// Checks every value the MPC's NLP is built from (a bad setting is an error here,
+    /// never a panic or a silently infeasible problem later). Problem instances are
+    /// checked with it too.
+    pub fn validate(&self) -> Result<(), MpcError> {
+        use crate::collocation::radau::{MAX_DEGREE, MIN_DEGREE};
+        let bad = |field: &'static str, value: String, reason: String| {
+            Err(MpcError::Setting {
+                field,
+                value,
+                reason,
+            })
+        };
+        if self.horizon == 0 {
+            return bad("horizon", "0".into(), "must be at least 1".into());
+        }
+        if !(MIN_DEGREE..=MAX_DEGREE).contains(&self.degree) {
+            let reason = format!("must lie in {MIN_DEGREE}..={MAX_DEGREE}");
+            return bad("degree", self.degree.to_string(), reason);
+        }
+        if !(1..=MAX_ELEMENTS_PER_SAMPLE).contains(&self.elements_per_sample) {
+            let reason = format!("must lie in 1..={MAX_ELEMENTS_PER_SAMPLE}");
+            return bad(
+                "elements_per_sample",
+                self.elements_per_sample.to_string(),
+                reason,
+            );
+        }
+        if !(self.dt_s.is_finite() && self.dt_s > 0.0) {
+            return bad(
+                "dt_s",
+                self.dt_s.to_string(),
+                "must be finite and > 0".into(),
+            );
+        }
+        for (field, v) in [
+            ("r_kwh_per_k2", self.r_kwh_per_k2),
+            ("rho_kwh_per_k", self.rho_kwh_per_k),
+            ("comfort_backoff_k", self.comfort_backoff_k),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(field, v.to_string(), "must be finite and >= 0".into());
+            }
+        }
+        for (field, (lo, hi)) in [
+            ("t_cs_bounds_c", self.t_cs_bounds_c),
+            ("t_zs_bounds_c", self.t_zs_bounds_c),
+        ] {
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                let reason = "must be finite with lo <= hi".into();
+                return bad(field, format!("[{lo}, {hi}]"), reason);
+            }
+        }
+        for (field, v) in [
+            ("t_sc_min_c", self.t_sc_min_c),
+            ("t_sh_max_c", self.t_sh_max_c),
+        ] {
+            if !v.is_finite() {
+                return bad(field, v.to_string(), "must be finite".into());
+            }
+        }
+        Ok(())
+    }
+
+    /// The NLP's shape (horizon, degree, elements per sample): fixed once the MPC is built.
+    pub fn shape(&self) -> (usize, usize, usize) {
+        (self.horizon, self.degree, self.elements_per_sample)
+    }
+
     /// Comfort back-off for an MPC on a learned (identified) model, K. Measured on Miami,
     /// 5-6 June after 4 identification days, seed 1: b = 0.4 took LBMPC's discomfort from
     /// 0.233 to 0.000 K·h/zone (max violation 0.421 → 0.007 K) for 3.3 % more energy
