@@ -8,13 +8,18 @@ mod common;
 
 use std::process::ExitCode;
 
+use clap::Parser;
+
 use lbmpc::nlp::{IpoptOptions, IpoptSolver, SolveError};
 
+/// Solves Hock-Schittkowski problem 71 with the safe Ipopt layer (takes no arguments).
+#[derive(Debug, Parser)]
+#[command(about)]
+struct Args {}
+
 fn main() -> ExitCode {
-    if let Some(arg) = std::env::args().nth(1) {
-        eprintln!("error: unexpected argument `{arg}`\nusage: hs071 (takes no arguments)");
-        return ExitCode::from(2);
-    }
+    // Any argument is a usage error (exit 2).
+    Args::parse();
     match run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -24,8 +24,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use clap::Parser;
+
 use lbmpc::building::Building;
 use lbmpc::excitation::Multisine;
+use lbmpc::experiment::MonthDay;
 use lbmpc::identification::{
     offline_fit, reference_params, run_identification, warm_up, BmsLog, BuildingPlant,
     IdentificationConfig, IdentificationPlant, LearnedPlant, Site,
@@ -35,6 +38,129 @@ use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
 use lbmpc::plant::SimulatorConfig;
 use lbmpc::weather::{Calendar, Weather};
 
+/// Identification from random parameters under multisine excitation (docs/design.md §10).
+#[derive(Debug, Parser)]
+#[command(about)]
+struct Cli {
+    /// The learned model's supply-air maps (docs/design.md §5): bounded, zone-aware or paper.
+    #[arg(long, default_value_t = MapForm::Bounded)]
+    form: MapForm,
+    /// Days of identification.
+    #[arg(long, default_value_t = 2.0, value_parser = days, allow_negative_numbers = true)]
+    days: f64,
+    /// Seed of the random initial parameters.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Seed of the plant's noise.
+    #[arg(long, default_value_t = 7)]
+    plant_seed: u64,
+    /// Seed of the multisine's phases.
+    #[arg(long, default_value_t = 11)]
+    excitation_seed: u64,
+    /// EnergyPlus weather file (default: the embedded typical June, Miami).
+    #[arg(long, value_name = "FILE.epw")]
+    weather: Option<String>,
+    /// First day of identification, MM-DD.
+    #[arg(long, default_value = "06-01", value_parser = month_day)]
+    start: MonthDay,
+    /// Hours of excitation without the estimator before identification.
+    #[arg(long, default_value_t = 24.0, value_parser = warmup_hours, allow_negative_numbers = true)]
+    warmup_hours: f64,
+    /// Fraction of measurements replaced by NaN, in [0, 1).
+    #[arg(long, default_value_t = 0.0, value_parser = fraction, allow_negative_numbers = true)]
+    missing: f64,
+    /// Replace the plant by the learned model with the reference parameters.
+    #[arg(long)]
+    learned_plant: bool,
+    /// Write the report as JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    out: Option<String>,
+    /// Write the per-sample records as JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    records: Option<String>,
+    /// MHE arrival-cost weight on every state.
+    #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
+    px: Option<f64>,
+    /// MHE process-noise weight of the zones.
+    #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
+    pw_zone: Option<f64>,
+    /// MHE process-noise weight of T_sc.
+    #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
+    pw_sc: Option<f64>,
+    /// MHE process-noise weight of the T_sh.
+    #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
+    pw_sh: Option<f64>,
+    /// MHE parameter weight of the capacitances.
+    #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
+    pp_c: Option<f64>,
+    /// MHE parameter weight of the conductances.
+    #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
+    pp_u: Option<f64>,
+    /// MHE parameter weight of the apertures.
+    #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
+    pp_a: Option<f64>,
+    /// MHE parameter weight of the networks.
+    #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
+    pp_nn: Option<f64>,
+    /// MHE window M, samples.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    horizon: Option<u64>,
+    /// Convergence threshold on the zones-and-T_sc RMSE, K.
+    #[arg(long, value_name = "K", default_value_t = 0.75, value_parser = positive, allow_negative_numbers = true)]
+    threshold: f64,
+    /// Fit the model to this CSV of historical BMS samples first.
+    #[arg(long, value_name = "LOG.csv")]
+    offline_start: Option<PathBuf>,
+    /// With --offline-start: replays of the log through the MHE.
+    #[arg(long, value_name = "N", default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=20))]
+    offline_passes: u64,
+}
+
+/// Longest identification (and warm-up) accepted, days.
+const MAX_DAYS: f64 = 3650.0;
+
+/// A finite number (NaN and inf parse as f64 but are never meant).
+fn finite(v: &str) -> Result<f64, String> {
+    match v.parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        Ok(_) => Err("must be a finite number".into()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// A finite number in [lo, hi] (or [lo, hi) with `hi_open`).
+fn in_range(v: &str, lo: f64, hi: f64, hi_open: bool) -> Result<f64, String> {
+    let x = finite(v)?;
+    let ok = x >= lo && if hi_open { x < hi } else { x <= hi };
+    let close = if hi_open { ")" } else { "]" };
+    if ok {
+        Ok(x)
+    } else {
+        Err(format!("must lie in [{lo}, {hi}{close}"))
+    }
+}
+
+fn days(v: &str) -> Result<f64, String> {
+    in_range(v, 1.0 / 288.0, MAX_DAYS, false)
+}
+
+fn warmup_hours(v: &str) -> Result<f64, String> {
+    in_range(v, 0.0, 24.0 * MAX_DAYS, false)
+}
+
+fn fraction(v: &str) -> Result<f64, String> {
+    in_range(v, 0.0, 1.0, true)
+}
+
+fn positive(v: &str) -> Result<f64, String> {
+    in_range(v, f64::MIN_POSITIVE, f64::MAX, false)
+}
+
+fn month_day(v: &str) -> Result<MonthDay, String> {
+    v.parse::<MonthDay>().map_err(|e| e.to_string())
+}
+
+/// What the run uses: the flags, with the MHE settings they set (validated).
 struct Args {
     form: MapForm,
     days: f64,
@@ -54,132 +180,52 @@ struct Args {
     offline_passes: usize,
 }
 
-fn parse() -> Result<Args, String> {
-    let mut a = Args {
-        form: MapForm::Bounded,
-        days: 2.0,
-        seed: 1,
-        plant_seed: 7,
-        excitation_seed: 11,
-        weather: None,
-        start: (6, 1),
-        warmup_hours: 24.0,
-        missing: 0.0,
-        learned_plant: false,
-        out: None,
-        records: None,
-        settings: MheSettings::default(),
-        threshold: 0.75,
-        offline_start: None,
-        offline_passes: 2,
-    };
-    let mut it = std::env::args().skip(1);
-    while let Some(flag) = it.next() {
-        if flag == "--learned-plant" {
-            a.learned_plant = true;
-            continue;
-        }
-        if flag == "-h" || flag == "--help" {
-            return Err(HELP.into());
-        }
-        if !flag.starts_with("--") {
-            return Err(format!("unexpected argument `{flag}`"));
-        }
-        let value = it.next().ok_or(format!("{flag} needs a value"))?;
-        // Every number must be finite (NaN and inf parse as f64 but are never meant).
-        let num = |v: &str| match v.parse::<f64>() {
-            Ok(x) if x.is_finite() => Ok(x),
-            Ok(_) => Err(format!("{flag} {v}: must be a finite number")),
-            Err(e) => Err(format!("{flag} {v}: {e}")),
+impl TryFrom<Cli> for Args {
+    type Error = String;
+
+    fn try_from(c: Cli) -> Result<Self, String> {
+        let mut settings = MheSettings::default();
+        let set = |dst: &mut f64, v: Option<f64>| {
+            if let Some(v) = v {
+                *dst = v;
+            }
         };
-        let int = |v: &str| v.parse::<u64>().map_err(|e| format!("{flag} {v}: {e}"));
-        let s = &mut a.settings;
-        match flag.as_str() {
-            "--form" => {
-                a.form = match value.as_str() {
-                    "bounded" => MapForm::Bounded,
-                    "zone-aware" => MapForm::ZoneAware,
-                    "paper" => MapForm::Paper,
-                    other => return Err(format!("unknown form {other}")),
-                }
-            }
-            "--days" => a.days = num(&value)?,
-            "--seed" => a.seed = int(&value)?,
-            "--plant-seed" => a.plant_seed = int(&value)?,
-            "--excitation-seed" => a.excitation_seed = int(&value)?,
-            "--weather" => a.weather = Some(value),
-            "--start" => {
-                let d: lbmpc::experiment::MonthDay = value.parse().map_err(|_| {
-                    format!("--start {value}: expected MM-DD, a date of a non-leap year")
-                })?;
-                a.start = (d.month, d.day);
-            }
-            "--warmup-hours" => a.warmup_hours = num(&value)?,
-            "--missing" => a.missing = num(&value)?,
-            "--out" => a.out = Some(value),
-            "--records" => a.records = Some(value),
-            "--threshold" => a.threshold = num(&value)?,
-            "--offline-start" => a.offline_start = Some(PathBuf::from(value)),
-            "--offline-passes" => a.offline_passes = int(&value)? as usize,
-            "--horizon" => s.horizon = int(&value)? as usize,
-            "--px" => s.px = lbmpc::mhe::StateWeights::uniform(num(&value)?),
-            "--pw-zone" => s.pw.zone = num(&value)?,
-            "--pw-sc" => s.pw.t_sc = num(&value)?,
-            "--pw-sh" => s.pw.t_sh = num(&value)?,
-            "--pp-c" => s.pp.capacitance = num(&value)?,
-            "--pp-u" => s.pp.conductance = num(&value)?,
-            "--pp-a" => s.pp.aperture = num(&value)?,
-            "--pp-nn" => s.pp.network = num(&value)?,
-            other => return Err(format!("unknown flag {other}")),
+        if let Some(m) = c.horizon {
+            settings.horizon = m as usize;
         }
+        if let Some(w) = c.px {
+            settings.px = lbmpc::mhe::StateWeights::uniform(w);
+        }
+        set(&mut settings.pw.zone, c.pw_zone);
+        set(&mut settings.pw.t_sc, c.pw_sc);
+        set(&mut settings.pw.t_sh, c.pw_sh);
+        set(&mut settings.pp.capacitance, c.pp_c);
+        set(&mut settings.pp.conductance, c.pp_u);
+        set(&mut settings.pp.aperture, c.pp_a);
+        set(&mut settings.pp.network, c.pp_nn);
+        settings
+            .validate()
+            .map_err(|e| format!("MHE settings: {e}"))?;
+        Ok(Self {
+            form: c.form,
+            days: c.days,
+            seed: c.seed,
+            plant_seed: c.plant_seed,
+            excitation_seed: c.excitation_seed,
+            weather: c.weather,
+            start: (c.start.month, c.start.day),
+            warmup_hours: c.warmup_hours,
+            missing: c.missing,
+            learned_plant: c.learned_plant,
+            out: c.out,
+            records: c.records,
+            settings,
+            threshold: c.threshold,
+            offline_start: c.offline_start,
+            offline_passes: c.offline_passes as usize,
+        })
     }
-    let range = |flag: &str, v: f64, lo: f64, hi: f64, hi_open: bool| {
-        let ok = v >= lo && if hi_open { v < hi } else { v <= hi };
-        let close = if hi_open { ")" } else { "]" };
-        if ok {
-            Ok(())
-        } else {
-            Err(format!("{flag} {v}: must lie in [{lo}, {hi}{close}"))
-        }
-    };
-    range("--days", a.days, 1.0 / 288.0, MAX_DAYS, false)?;
-    range(
-        "--warmup-hours",
-        a.warmup_hours,
-        0.0,
-        24.0 * MAX_DAYS,
-        false,
-    )?;
-    range("--missing", a.missing, 0.0, 1.0, true)?;
-    range(
-        "--threshold",
-        a.threshold,
-        f64::MIN_POSITIVE,
-        f64::MAX,
-        false,
-    )?;
-    range("--horizon", a.settings.horizon as f64, 1.0, 10_000.0, false)?;
-    range(
-        "--offline-passes",
-        a.offline_passes as f64,
-        1.0,
-        20.0,
-        false,
-    )?;
-    a.settings
-        .validate()
-        .map_err(|e| format!("MHE settings: {e}"))?;
-    Ok(a)
 }
-
-/// Longest identification (and warm-up) accepted, days.
-const MAX_DAYS: f64 = 3650.0;
-
-const HELP: &str = "usage: identify [--form bounded|zone-aware|paper] [--days D] [--seed S] \
-[--plant-seed S] [--excitation-seed S] [--weather FILE.epw] [--start MM-DD] [--warmup-hours H] \
-[--missing F] [--learned-plant] [--out FILE] [--records FILE] [--px W] [--pw-zone W] \
-[--pw-sc W] [--pw-sh W] [--pp-c W] [--pp-u W] [--pp-a W] [--pp-nn W] [--horizon N] \
-[--threshold K] [--offline-start LOG.csv] [--offline-passes N]";
 
 fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std::error::Error>> {
     let building = Building::office5();
@@ -302,12 +348,9 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
 }
 
 fn main() -> ExitCode {
-    let args = match parse() {
+    // Bad flags and values exit with 2 (clap's usage errors), as do the checks after it.
+    let args = match Args::try_from(Cli::parse()) {
         Ok(a) => a,
-        Err(e) if e == HELP => {
-            println!("{HELP}");
-            return ExitCode::SUCCESS;
-        }
         Err(e) => {
             eprintln!("identify: {e}");
             return ExitCode::from(2);

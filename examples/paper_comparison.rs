@@ -151,8 +151,8 @@ struct Args {
     fault_solver_iterations: Option<u32>,
     /// The learned model's supply-air maps (docs/design.md §5): bounded (default), zone-aware or
     /// paper.
-    #[arg(long, default_value = "bounded", value_parser = ["bounded", "zone-aware", "paper"])]
-    form: String,
+    #[arg(long, default_value_t = MapForm::Bounded)]
+    form: MapForm,
     /// Offline start: fit the learned model to this CSV of historical BMS samples (a
     /// trajectory or identification CSV of an earlier run, or your own with the same
     /// columns) before identification, instead of starting from random parameters.
@@ -163,8 +163,17 @@ struct Args {
     offline_passes: u64,
     /// The estimator's defences: auto (recommended with faults, else off), off,
     /// recommended (gate, stuck detection, guard) or all (plus the pseudo-Huber loss).
-    #[arg(long, default_value = "auto", value_parser = ["auto", "off", "recommended", "all"])]
-    mhe_defences: String,
+    #[arg(long, value_enum, default_value_t = DefencesFlag::Auto)]
+    mhe_defences: DefencesFlag,
+}
+
+/// The values of `--mhe-defences`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum DefencesFlag {
+    Auto,
+    Off,
+    Recommended,
+    All,
 }
 
 impl Args {
@@ -203,12 +212,12 @@ impl Args {
 
     /// The estimator's defences of `--mhe-defences`.
     fn defences(&self) -> MheDefences {
-        match self.mhe_defences.as_str() {
-            "off" => MheDefences::off(),
-            "recommended" => MheDefences::recommended(),
-            "all" => MheDefences::all(),
-            _ if self.fault_config().is_active() => MheDefences::recommended(),
-            _ => MheDefences::off(),
+        match self.mhe_defences {
+            DefencesFlag::Off => MheDefences::off(),
+            DefencesFlag::Recommended => MheDefences::recommended(),
+            DefencesFlag::All => MheDefences::all(),
+            DefencesFlag::Auto if self.fault_config().is_active() => MheDefences::recommended(),
+            DefencesFlag::Auto => MheDefences::off(),
         }
     }
 }
@@ -476,11 +485,7 @@ fn main() -> ExitCode {
     }
     let faults = args.fault_config();
     let defences = args.defences();
-    let form = match args.form.as_str() {
-        "zone-aware" => MapForm::ZoneAware,
-        "paper" => MapForm::Paper,
-        _ => MapForm::Bounded,
-    };
+    let form = args.form;
     let (offline_path, offline_passes) = (args.offline_start.clone(), args.offline_passes);
     let every = Duration::from_secs_f64(args.progress_every);
     let progress: Box<dyn Progress> = if args.progress_events {

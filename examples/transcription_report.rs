@@ -5,9 +5,11 @@
 //! For the learned model (LBMPC) and the plant model (EXMPC) at the MPC's shape: variables,
 //! constraints, Jacobian and Hessian nonzeros, and the median time of one constraint
 //! Jacobian and one Lagrangian Hessian evaluation over 200 repetitions. Exit code 2 on a
-//! bad argument.
+//! bad argument (clap's usage error).
 
 use std::process::ExitCode;
+
+use clap::Parser;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -17,28 +19,16 @@ use lbmpc::mpc::{MpcProblem, MpcSettings};
 use lbmpc::nlp::Nlp;
 use lbmpc::plant::{PlantModel, PlantParams};
 
-const USAGE: &str = "usage: transcription_report [--horizon N] [--degree D]";
-
-/// `--horizon N` (1..=10000, default 48) and `--degree D` (1..=5, default 4); anything
-/// else is an error (exit code 2).
-fn parse() -> Result<(usize, usize), String> {
-    let (mut horizon, mut degree) = (48, 4);
-    let mut it = std::env::args().skip(1);
-    while let Some(flag) = it.next() {
-        let (slot, lo, hi) = match flag.as_str() {
-            "--horizon" => (&mut horizon, 1, 10_000),
-            "--degree" => (&mut degree, 1, 5),
-            "-h" | "--help" => return Err(String::new()),
-            other => return Err(format!("unknown argument `{other}`")),
-        };
-        let v = it.next().ok_or(format!("{flag} needs a value"))?;
-        *slot = v
-            .parse()
-            .ok()
-            .filter(|n| (lo..=hi).contains(n))
-            .ok_or(format!("{flag}: `{v}` is not an integer in {lo}..={hi}"))?;
-    }
-    Ok((horizon, degree))
+/// Sizes of the office5 MPC transcriptions and the time to evaluate their derivatives.
+#[derive(Debug, Parser)]
+#[command(about)]
+struct Args {
+    /// MPC horizon N, samples.
+    #[arg(long, default_value_t = 48, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    horizon: u64,
+    /// Radau collocation degree d.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(1..=5))]
+    degree: u64,
 }
 
 fn median_us(mut f: impl FnMut()) -> f64 {
@@ -83,17 +73,9 @@ fn report(
 }
 
 fn main() -> ExitCode {
-    let (horizon, degree) = match parse() {
-        Ok(v) => v,
-        Err(e) => {
-            if !e.is_empty() {
-                eprintln!("error: {e}");
-            }
-            eprintln!("{USAGE}");
-            return ExitCode::from(2);
-        }
-    };
-    match run(horizon, degree) {
+    // A bad flag or value exits with 2 (clap's usage error).
+    let args = Args::parse();
+    match run(args.horizon as usize, args.degree as usize) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

@@ -661,14 +661,35 @@ fn unknown_options_and_bad_values_exit_with_2() {
             &["--controllers", "rbc,fuzzy", "--jobs", "1"],
             &["unknown controller `fuzzy`"],
         ),
-        ("identify", &["--bogus", "1"], &["unknown flag --bogus"]),
-        ("identify", &["--days", "NaN"], &["--days NaN", "finite"]),
-        ("identify", &["--days", "-2"], &["--days -2", "must lie in"]),
-        ("identify", &["--start", "13-01"], &["--start 13-01"]),
-        ("identify", &["--horizon", "0"], &["--horizon 0"]),
+        (
+            "identify",
+            &["--bogus", "1"],
+            &["unexpected argument '--bogus'"],
+        ),
+        (
+            "identify",
+            &["--days", "NaN"],
+            &["--days", "'NaN'", "finite"],
+        ),
+        (
+            "identify",
+            &["--days", "-2"],
+            &["--days", "'-2'", "must lie in"],
+        ),
+        ("identify", &["--start", "13-01"], &["--start", "'13-01'"]),
+        (
+            "identify",
+            &["--form", "bonded"],
+            &["--form", "unknown map form `bonded`"],
+        ),
+        (
+            "identify",
+            &["--horizon", "0"],
+            &["--horizon", "'0'", "1..=10000"],
+        ),
         ("identify", &["--pw-zone", "-1"], &["MHE settings", "pw"]),
-        ("identify", &["--days"], &["--days needs a value"]),
-        ("identify", &["extra"], &["unexpected argument `extra`"]),
+        ("identify", &["--days"], &["--days", "a value is required"]),
+        ("identify", &["extra"], &["unexpected argument 'extra'"]),
         (
             "identify",
             &["--offline-start", "/nonexistent/bms.csv"],
@@ -677,7 +698,7 @@ fn unknown_options_and_bad_values_exit_with_2() {
         (
             "identify",
             &["--offline-passes", "0"],
-            &["--offline-passes 0", "must lie in [1, 20]"],
+            &["--offline-passes", "'0'", "1..=20"],
         ),
         ("solve_instance", &["--foo"], &["unknown option `--foo`"]),
         ("solve_instance", &[], &["missing the instance file"]),
@@ -694,19 +715,24 @@ fn unknown_options_and_bad_values_exit_with_2() {
         (
             "transcription_report",
             &["--bogus"],
-            &["unknown argument `--bogus`"],
+            &["unexpected argument '--bogus'"],
         ),
         (
             "transcription_report",
             &["--horizon", "0"],
-            &["--horizon", "`0`", "1..=10000"],
+            &["--horizon", "'0'", "1..=10000"],
         ),
         (
             "transcription_report",
             &["--degree", "7"],
-            &["--degree", "`7`", "1..=5"],
+            &["--degree", "'7'", "1..=5"],
         ),
-        ("hs071", &["--bogus"], &["unexpected argument `--bogus`"]),
+        ("hs071", &["--bogus"], &["unexpected argument '--bogus'"]),
+        (
+            "paper_comparison",
+            &["--form", "bonded"],
+            &["--form", "unknown map form `bonded`"],
+        ),
     ];
     for (name, args, needles) in cases {
         let run = run_example(name, args);

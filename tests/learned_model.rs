@@ -198,6 +198,13 @@ fn spec_round_trips_through_json_with_defaults() {
     assert_eq!(back, spec);
     let zone_aware: MapForm = serde_json::from_str(r#""zone-aware""#).unwrap();
     assert_eq!(zone_aware, MapForm::ZoneAware);
+    // The flags' names (FromStr, Display) are serde's, and an unknown one is an error.
+    for form in MapForm::ALL {
+        assert_eq!(form.to_string().parse::<MapForm>().unwrap(), form);
+        assert_eq!(serde_json::to_string(&form).unwrap(), format!("\"{form}\""));
+    }
+    let e = "bonded".parse::<MapForm>().unwrap_err().to_string();
+    assert!(e.contains("`bonded`") && e.contains("zone-aware"), "{e}");
 }
 
 #[test]

@@ -7,6 +7,6 @@ mod map;
 pub mod mlp;
 
 pub use hvac::{HvacModel, HvacOutputs};
-pub use learned::{LearnedModel, LearnedModelSpec, MapForm, SupplyHold};
+pub use learned::{LearnedModel, LearnedModelSpec, MapForm, SupplyHold, UnknownMapForm};
 pub use map::SmoothMap;
 pub use mlp::Mlp;

@@ -46,12 +46,49 @@ pub enum MapForm {
 }
 
 impl MapForm {
+    /// Every form, in the order flags and help texts list them.
+    pub const ALL: [MapForm; 3] = [MapForm::Bounded, MapForm::ZoneAware, MapForm::Paper];
+
+    /// The name flags and files use: `bounded`, `zone-aware`, `paper` (serde's too).
+    pub fn name(self) -> &'static str {
+        match self {
+            MapForm::Bounded => "bounded",
+            MapForm::ZoneAware => "zone-aware",
+            MapForm::Paper => "paper",
+        }
+    }
+
     /// Inputs of each reheat network: 3 for `Paper`, 4 (with T_z,i) otherwise.
     pub fn reheat_inputs(self) -> usize {
         match self {
             MapForm::Paper => 3,
             MapForm::ZoneAware | MapForm::Bounded => 4,
         }
+    }
+}
+
+impl std::fmt::Display for MapForm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A map-form name that is none of [`MapForm::ALL`]'s.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("unknown map form `{given}`: expected bounded, zone-aware or paper")]
+pub struct UnknownMapForm {
+    /// The name given.
+    pub given: String,
+}
+
+impl std::str::FromStr for MapForm {
+    type Err = UnknownMapForm;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        MapForm::ALL
+            .into_iter()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| UnknownMapForm { given: s.into() })
     }
 }
 
