@@ -1,8 +1,11 @@
 //! The embeddable adaptive controller on the plant: it runs from BMS data and a forecast
-//! alone, and one saved and restored mid-run continues with exactly the same outputs as
-//! the uninterrupted one.
+//! alone, one saved and restored mid-run continues with exactly the same outputs as the
+//! uninterrupted one, an RBC identification learns its trust region from the inputs it
+//! applied, and bad input is a clear error.
 
-use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings, Identification};
+use lbmpc::adaptive::{
+    AdaptiveController, AdaptiveError, AdaptiveSettings, BmsSample, Excitation, Identification,
+};
 use lbmpc::building::Building;
 use lbmpc::experiment::{bms_sample, learned_forecast, Environment, Forecast};
 use lbmpc::mhe::MheSettings;
@@ -84,4 +87,111 @@ fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
         .to_string();
     assert!(e.contains("lbmpc-adaptive") && e.contains("line"), "{e}");
     let _ = std::fs::remove_file(&state_file);
+}
+
+#[test]
+fn an_rbc_identification_learns_its_trust_region_from_the_inputs_it_applied() {
+    let building = Building::office5();
+    let env = Environment::new(Weather::embedded_june_miami(), building.clone()).unwrap();
+    let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 8.0 * 3600.0;
+    let params = env.plant_params().clone();
+    let mut sim = Simulator::new(
+        params.clone(),
+        SimulatorConfig::default(),
+        params.initial_state(23.5),
+        t0,
+    )
+    .unwrap();
+    let horizon = 6;
+    let samples = 8;
+    let settings = AdaptiveSettings {
+        mhe: MheSettings::default().horizon(4),
+        mpc: MpcSettings::learned().horizon(horizon),
+        identification: Identification {
+            samples,
+            excitation: Excitation::Rbc,
+        },
+        ..AdaptiveSettings::default()
+    };
+    let mut ctl = AdaptiveController::new(&building, settings, 2).unwrap();
+    let forecast = Forecast::new(&env, t0, 300.0, samples + horizon + 2);
+    let mut applied = Vec::new();
+    let mut m = sim.measure(&env).unwrap();
+    for k in 0..=samples {
+        let view = forecast.view(k, horizon).unwrap();
+        let out = ctl
+            .step(&bms_sample(&m, &view), &learned_forecast(&view))
+            .unwrap();
+        assert_eq!(out.identifying, k < samples, "sample {k}");
+        if out.identifying {
+            // The excitation is the RBC's own rule, and the range grows with it.
+            applied.push(out.u.clone());
+        } else {
+            assert!(out.mpc.is_some(), "the MPC takes over after identification");
+        }
+        m = sim.advance(&out.u, &env).unwrap();
+    }
+    let span = |vals: Vec<f64>| {
+        let lo = vals.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        (lo, hi)
+    };
+    let t_cs = span(applied.iter().map(|u| u[0]).collect());
+    let t_zs = span(applied.iter().flat_map(|u| u[1..].to_vec()).collect());
+    assert_eq!(ctl.input_range().t_cs_c, t_cs);
+    assert_eq!(ctl.input_range().t_zs_c, t_zs);
+    // The MPC's bounds are its own intersected with that range.
+    let own = MpcSettings::learned();
+    let b = ctl.mpc_settings();
+    assert_eq!(b.t_cs_bounds_c.0, own.t_cs_bounds_c.0.max(t_cs.0));
+    assert_eq!(b.t_cs_bounds_c.1, own.t_cs_bounds_c.1.min(t_cs.1));
+    assert_eq!(b.t_zs_bounds_c.0, own.t_zs_bounds_c.0.max(t_zs.0));
+    assert_eq!(b.t_zs_bounds_c.1, own.t_zs_bounds_c.1.min(t_zs.1));
+}
+
+#[test]
+fn bad_input_to_the_controller_is_a_clear_error() {
+    let building = Building::office5();
+    let ctl = AdaptiveController::new(&building, AdaptiveSettings::default(), 1).unwrap();
+    let e = ctl
+        .clone()
+        .with_input_in_force(vec![12.0; 3])
+        .err()
+        .unwrap();
+    assert!(
+        matches!(e, AdaptiveError::InputShape { got: 3, want: 6 }),
+        "{e}"
+    );
+
+    let mut c = ctl.clone();
+    let forecast = lbmpc::mpc::MpcForecast {
+        disturbances: vec![vec![30.0, 600.0, 5200.0, 3300.0, 5200.0, 3300.0, 24800.0]; 49],
+        comfort_c: vec![(21.0, 24.0); 49],
+        t_sc_upper_c: vec![20.0; 49],
+    };
+    let sample = BmsSample {
+        t_s: 0.0,
+        t_zone_c: vec![23.0; 4],
+        t_sc_c: 13.0,
+        t_sh_c: vec![13.0; 5],
+        occupied: true,
+        comfort_c: (21.0, 24.0),
+    };
+    let e = c.step(&sample, &forecast).err().unwrap();
+    assert!(
+        e.to_string().contains("t_zone_c") && e.to_string().contains("5 zones"),
+        "{e}"
+    );
+    assert_eq!(c.samples(), 0, "a refused sample is not counted");
+
+    // MPC bounds that miss the multisine's range entirely leave no admissible input.
+    let e = ctl
+        .with_mpc_settings(MpcSettings::learned().t_cs_bounds(25.0, 30.0))
+        .err()
+        .unwrap();
+    assert!(
+        matches!(e, AdaptiveError::TrustRegion { what: "T_cs", .. }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("do not overlap"), "{e}");
 }

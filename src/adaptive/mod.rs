@@ -109,7 +109,7 @@ pub enum AdaptiveError {
     /// The offline start failed (log too short, estimator refused it).
     #[error("offline start: {0}")]
     OfflineStart(#[from] IdentificationError),
-    /// A measurement or input vector has the wrong length.
+    /// A measurement vector has the wrong length.
     #[error("`{what}` has {got} values, the building has {want} zones")]
     Shape {
         /// Which vector.
@@ -117,6 +117,14 @@ pub enum AdaptiveError {
         /// Its length.
         got: usize,
         /// The zone count.
+        want: usize,
+    },
+    /// An input vector has the wrong length.
+    #[error("the input in force has {got} values, the building needs {want} (T_cs and one T_zs per zone)")]
+    InputShape {
+        /// Its length.
+        got: usize,
+        /// n + 1.
         want: usize,
     },
     /// The MPC's input bounds and the trust region do not overlap.
@@ -261,13 +269,9 @@ impl AdaptiveController {
     /// The same controller taking over from setpoints `u` already in force (a service
     /// starting beside a running BMS): the MPC's first move penalty starts from them.
     pub fn with_input_in_force(mut self, u: Vec<f64>) -> Result<Self, AdaptiveError> {
-        let want = self.model.n_zones();
-        if u.len() != want + 1 {
-            return Err(AdaptiveError::Shape {
-                what: "input in force",
-                got: u.len().saturating_sub(1),
-                want,
-            });
+        let want = self.model.n_zones() + 1;
+        if u.len() != want {
+            return Err(AdaptiveError::InputShape { got: u.len(), want });
         }
         self.u_prev = Some(u);
         Ok(self)
