@@ -27,5 +27,8 @@ fn main() {
             println!("cargo:rerun-if-changed={dir}/{head_ref}");
         }
     }
+    // Edits to the library mark the build dirty even before they are staged (cargo
+    // re-runs this script when any file under src/ changes).
+    println!("cargo:rerun-if-changed=src");
     println!("cargo:rerun-if-changed=build.rs");
 }

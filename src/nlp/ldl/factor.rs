@@ -594,12 +594,16 @@ impl SparseLdl {
             if pass == 0 {
                 self.row_max.copy_from_slice(&self.t);
             }
-            let mut worst = 0.0f64;
-            for (r, t) in self.r.iter_mut().zip(&self.t) {
-                *r = if *t > 0.0 { 1.0 / t.sqrt() } else { 1.0 };
-                worst = worst.max((t.ln()).abs());
+            // Balanced: every row's largest entry within the tolerance's factor of 1 (an
+            // empty row cannot be scaled and does not count). No logarithms: this loop runs
+            // n times a pass.
+            let mut balanced = true;
+            for (r, &t) in self.r.iter_mut().zip(&self.t) {
+                *r = if t > 0.0 { 1.0 / t.sqrt() } else { 1.0 };
+                balanced &=
+                    t == 0.0 || (t < EQUILIBRATION_TOLERANCE && t * EQUILIBRATION_TOLERANCE > 1.0);
             }
-            if worst < EQUILIBRATION_TOLERANCE.ln() {
+            if balanced {
                 break;
             }
             for (s, r) in self.scale.iter_mut().zip(&self.r) {
