@@ -144,6 +144,27 @@ fn the_board_prints_one_line_per_worker_with_its_phase() {
     );
 }
 
+#[test]
+fn an_exited_worker_is_shown_once_and_not_repeated_while_the_other_runs() {
+    let workers = vec![
+        ("worker 0 (exmpc)".to_string(), 1),
+        ("worker 1 (rbc)".to_string(), 1),
+    ];
+    let mut board = WorkerBoard::plain(Vec::new(), &workers, Duration::ZERO);
+    board.update(1, event(2016, PhaseState::Done));
+    board.exited(1, true);
+    for done in [300, 600, 900] {
+        board.update(0, event(done, PhaseState::Running));
+    }
+    let text = String::from_utf8(board.into_plain().unwrap()).unwrap();
+    let rbc: Vec<&str> = text.lines().filter(|l| l.starts_with("worker 1")).collect();
+    // At its phase's end, then once at its exit; not with each of worker 0's three ticks.
+    assert_eq!(rbc.len(), 2, "{text}");
+    assert!(rbc[1].contains("done in"), "{text}");
+    let exmpc = text.lines().filter(|l| l.starts_with("worker 0")).count();
+    assert_eq!(exmpc, 5, "{text}");
+}
+
 /// The default paper run's shape, small: two workers; the parent's stderr (a pipe) carries
 /// periodic lines for each, and each worker's log holds its own lines.
 #[test]

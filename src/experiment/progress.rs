@@ -381,6 +381,8 @@ struct WorkerRow {
     phase: usize,
     last: Option<ProgressEvent>,
     exited: Option<bool>,
+    /// The plain line after the exit was written: an exited worker's line is not repeated.
+    exit_shown: bool,
     bar: Option<ProgressBar>,
 }
 
@@ -443,6 +445,7 @@ impl WorkerBoard<std::io::Stderr> {
                         phase: 0,
                         last: None,
                         exited: None,
+                        exit_shown: false,
                         bar: Some(bar),
                     }
                 })
@@ -472,6 +475,7 @@ impl<W: Write> WorkerBoard<W> {
                     phase: 0,
                     last: None,
                     exited: None,
+                    exit_shown: false,
                     bar: None,
                 })
                 .collect(),
@@ -532,11 +536,13 @@ impl<W: Write> WorkerBoard<W> {
         }
     }
 
-    /// Writes one plain line per worker now (nothing in terminal mode: the bars are live).
+    /// Writes one plain line per worker now (nothing in terminal mode: the bars are live),
+    /// except for workers that exited and whose last line was already written.
     pub fn lines(&mut self) {
         if let Some(out) = &mut self.plain {
-            for row in &self.rows {
+            for row in self.rows.iter_mut().filter(|r| !r.exit_shown) {
                 let _ = writeln!(out, "{}", row.describe());
+                row.exit_shown = row.exited.is_some();
             }
             let _ = out.flush();
         }
