@@ -3,11 +3,11 @@
 //! samples, then the MPC) run through `LbmpcController`, and the same controller stepped
 //! directly with the BMS samples of that run, give bit-identical setpoints and estimates.
 
-use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings, BmsSample, Identification};
+use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings, Identification};
 use lbmpc::building::Building;
 use lbmpc::experiment::{
-    learned_forecast, run_closed_loop, ControllerSetup, Environment, Forecast, LbmpcController,
-    LoopStart, SupervisoryController,
+    bms_sample, learned_forecast, run_closed_loop, ControllerSetup, Environment, Forecast,
+    LbmpcController, LoopStart, SupervisoryController,
 };
 use lbmpc::identification::reference_params;
 use lbmpc::mhe::MheSettings;
@@ -90,15 +90,7 @@ fn the_experiment_adapter_and_the_controller_give_identical_setpoints() {
     let mut mpc_samples = 0;
     for (k, (m, u_adapter, adapter_ran_mpc)) in seen.iter().enumerate() {
         let view = forecast.view(k, HORIZON).unwrap();
-        let band = view.comfort_band(0);
-        let sample = BmsSample {
-            t_s: m.t_s,
-            t_zone_c: m.measured.t_a_c.clone(),
-            t_sc_c: m.measured.t_sc_c,
-            t_sh_c: m.measured.t_sh_c.clone(),
-            occupied: view.occupied(0),
-            comfort_c: (band.t_heat_c, band.t_cool_c),
-        };
+        let sample = bms_sample(m, &view);
         let out = direct.step(&sample, &learned_forecast(&view)).unwrap();
         assert_eq!(&out.u, u_adapter, "sample {k}: setpoints differ");
         assert_eq!(out.mpc.is_some(), *adapter_ran_mpc, "sample {k}");
