@@ -111,6 +111,10 @@ struct Args {
     /// Internal: this process is a worker; progress events go to stdout for the parent.
     #[arg(long, hide = true)]
     progress_events: bool,
+    /// Internal: another worker runs the identification's estimates; this one, if none of
+    /// its controllers uses them, only drives the plant through the identification days.
+    #[arg(long, hide = true)]
+    skip_unused_estimates: bool,
     /// Fault preset: `none` (default) or `moderate` (every fault on; see above).
     #[arg(long, default_value = "none", value_parser = ["none", "moderate"])]
     faults: String,
@@ -275,6 +279,7 @@ fn move_csvs(dir: &std::path::Path, out: &std::path::Path) {
 /// Runs the controllers in worker processes and merges their reports into `out`.
 fn run_workers(
     controllers: &[String],
+    uses_handoff: &dyn Fn(&str) -> bool,
     jobs: usize,
     out: &std::path::Path,
     every: Duration,
@@ -290,8 +295,16 @@ fn run_workers(
             Some((f, _)) => (f.to_string(), true),
             None => (a.clone(), false),
         };
-        if ["--controllers", "--out", "--jobs", "--progress-events"].contains(&flag.as_str()) {
-            if flag == "--progress-events" {
+        if [
+            "--controllers",
+            "--out",
+            "--jobs",
+            "--progress-events",
+            "--skip-unused-estimates",
+        ]
+        .contains(&flag.as_str())
+        {
+            if flag == "--progress-events" || flag == "--skip-unused-estimates" {
                 continue;
             }
             if !inline {
@@ -302,6 +315,9 @@ fn run_workers(
         base.push(a);
     }
     let groups = partition(controllers, jobs);
+    // One worker identifies; the others drive the plant through the same days without the
+    // MHE (the excitation is open loop, so they reach the same control start).
+    let skip = controllers.iter().any(|c| uses_handoff(c));
     let mut children = Vec::new();
     for (i, g) in groups.iter().enumerate() {
         let dir = out.join(format!(".worker-{i}"));
@@ -316,6 +332,7 @@ fn run_workers(
             .arg("--jobs")
             .arg("1")
             .arg("--progress-events")
+            .args(skip.then_some("--skip-unused-estimates"))
             .stdout(std::process::Stdio::piped())
             .stderr(log)
             .spawn()
@@ -511,7 +528,7 @@ fn main() -> ExitCode {
     };
     if let Some(b) = args.lbmpc_backoff {
         let settings = LbmpcController::default_settings().comfort_backoff(b);
-        hooks.registry.register(
+        hooks.registry.register_using_handoff(
             "lbmpc",
             Box::new(move |s: &ControllerSetup<'_>| {
                 Ok(Box::new(LbmpcController::new(s, settings.clone())?)
@@ -542,6 +559,7 @@ fn main() -> ExitCode {
             every: args.every as usize,
         }),
         faults,
+        skip_unused_estimates: args.skip_unused_estimates,
         ..ExperimentConfig::default()
     };
     let offline = match offline_start(offline_path.as_deref(), offline_passes, &cfg) {
@@ -578,7 +596,8 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             return ExitCode::from(2);
         }
-        match run_workers(&cfg.controllers, jobs, &cfg.out_dir, every) {
+        let uses_handoff = |c: &str| hooks.registry.uses_handoff(c);
+        match run_workers(&cfg.controllers, &uses_handoff, jobs, &cfg.out_dir, every) {
             Ok(s) => Ok(s),
             Err((msg, code)) => {
                 eprintln!("error: {msg}");

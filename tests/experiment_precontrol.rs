@@ -132,3 +132,118 @@ fn an_identification_phase_replaces_the_rbc_and_hands_on_its_result() {
     );
     let _ = std::fs::remove_dir_all(&out_dir);
 }
+
+/// The MHE identification phase with and without its estimates, from the same plant over
+/// 2 h from 5 June 06:00: the plant leaves it in the same state, bit for bit.
+#[test]
+fn the_identification_phase_without_estimates_drives_the_plant_identically() {
+    use lbmpc::building::Building;
+    use lbmpc::experiment::{MheIdentification, Silent};
+    use lbmpc::mhe::MheSettings;
+    use lbmpc::plant::SimulatorConfig;
+    use lbmpc::weather::{Calendar, Weather};
+
+    let env = Environment::new(Weather::embedded_june_miami(), Building::office5()).unwrap();
+    let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 6.0 * 3600.0;
+    let run = |drive_only: bool| {
+        let params = env.plant_params().clone();
+        let mut sim = Simulator::new(
+            params.clone(),
+            SimulatorConfig {
+                seed: 3,
+                ..SimulatorConfig::default()
+            },
+            params.initial_state(24.0),
+            t0,
+        )
+        .unwrap();
+        let span = PreControlSpan {
+            t_start_s: t0,
+            n_samples: 24,
+            dt_s: 300.0,
+            samples_per_day: 288,
+            seed: 5,
+            drive_only,
+        };
+        let mut phase = MheIdentification {
+            settings: MheSettings::default().horizon(6),
+            ..MheIdentification::default()
+        };
+        let out = phase.run(&mut sim, &env, &span, &mut Silent).unwrap();
+        (out, sim.state().to_vec(), sim.samples())
+    };
+    let (full, x_full, k_full) = run(false);
+    let (driven, x_driven, k_driven) = run(true);
+    assert_eq!(k_full, 24);
+    assert_eq!(k_driven, 24);
+    assert_eq!(x_full, x_driven, "plant state at the end of the phase");
+    assert_eq!(full.last_measurement, driven.last_measurement);
+    assert_eq!(full.u_last, driven.u_last);
+    // The full phase identified; the driven one says it did not.
+    assert!(full.identification.is_some() && full.handoff.is_some());
+    assert_eq!(full.trace.len(), 24);
+    assert!(driven.identification.is_none() && driven.handoff.is_none());
+    assert!(driven.trace.is_empty());
+}
+
+/// Records whether the runner let it skip its estimates.
+struct RecordDriveOnly(std::sync::Arc<std::sync::Mutex<Vec<bool>>>);
+
+impl PreControl for RecordDriveOnly {
+    fn name(&self) -> &str {
+        "record"
+    }
+    fn run(
+        &mut self,
+        sim: &mut Simulator,
+        env: &Environment,
+        span: &PreControlSpan,
+        progress: &mut dyn Progress,
+    ) -> Result<PreControlOutcome, ExperimentError> {
+        self.0.lock().unwrap().push(span.drive_only);
+        HoldSetpoints { samples_short: 0 }.run(sim, env, span, progress)
+    }
+}
+
+#[test]
+fn estimates_are_skipped_only_when_asked_and_no_controller_uses_the_handoff() {
+    let out_dir =
+        std::env::temp_dir().join(format!("lbmpc-precontrol-skip-{}", std::process::id()));
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let mut registry = ControllerRegistry::with_baselines();
+    assert!(registry.uses_handoff("lbmpc") && !registry.uses_handoff("exmpc"));
+    registry.register_using_handoff(
+        "needs-handoff",
+        Box::new(|s: &ControllerSetup<'_>| {
+            Ok(
+                Box::new(RbcController::new(RbcKind::Reset, s.env.n_zones()))
+                    as Box<dyn SupervisoryController>,
+            )
+        }),
+    );
+    let mut hooks = ExperimentHooks {
+        registry,
+        identification: Some(Box::new(RecordDriveOnly(seen.clone()))),
+        ..ExperimentHooks::default()
+    };
+    let base = ExperimentConfig {
+        id_days: 1,
+        control_days: 1,
+        out_dir: out_dir.clone(),
+        ..ExperimentConfig::default()
+    };
+    for (controllers, skip) in [
+        (vec!["rbc"], false),
+        (vec!["rbc"], true),
+        (vec!["rbc", "needs-handoff"], true),
+    ] {
+        let cfg = ExperimentConfig {
+            controllers: controllers.iter().map(|c| c.to_string()).collect(),
+            skip_unused_estimates: skip,
+            ..base.clone()
+        };
+        run_experiment(&cfg, &mut hooks).unwrap();
+    }
+    assert_eq!(*seen.lock().unwrap(), vec![false, true, false]);
+    let _ = std::fs::remove_dir_all(&out_dir);
+}

@@ -164,6 +164,12 @@ pub struct ExperimentConfig {
     /// Faults injected into every controller's control period (default: none).
     #[serde(default)]
     pub faults: super::FaultConfig,
+    /// When none of `controllers` is built from the identification's hand-off, let the
+    /// identification phase only drive the plant (no MHE solves, no identification report
+    /// or trace). The paper comparison's workers without LBMPC set it: the plant reaches
+    /// the control start in the same state, minutes sooner.
+    #[serde(default)]
+    pub skip_unused_estimates: bool,
 }
 
 /// Where and how often the MPCs write their problem instances during a run.
@@ -191,6 +197,7 @@ impl Default for ExperimentConfig {
             simulator: SimulatorConfig::default(),
             dump_instances: None,
             faults: super::FaultConfig::default(),
+            skip_unused_estimates: false,
         }
     }
 }

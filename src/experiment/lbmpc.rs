@@ -176,6 +176,71 @@ fn pre_err(e: impl std::fmt::Display) -> ExperimentError {
     }
 }
 
+impl MheIdentification {
+    /// The adaptive controller's settings for this phase: identification over the span's
+    /// samples under the default multisine.
+    fn adaptive_settings(&self, span: &PreControlSpan) -> AdaptiveSettings {
+        AdaptiveSettings {
+            form: self.form,
+            mhe: self.settings.clone(),
+            mpc: LbmpcController::default_settings(),
+            identification: Identification {
+                samples: span.n_samples,
+                excitation: Excitation::Multisine(MultisineSettings::default()),
+            },
+        }
+    }
+}
+
+/// The phase without its estimates: the same multisine, applied open loop, so the plant
+/// is driven through the same calls (measure, `n_samples` advances, measure) to the same
+/// state as with the MHE running. No report, trace or hand-off.
+fn drive_excitation(
+    sim: &mut Simulator,
+    env: &Environment,
+    span: &PreControlSpan,
+    settings: &AdaptiveSettings,
+    progress: &mut dyn Progress,
+) -> Result<PreControlOutcome, ExperimentError> {
+    let Excitation::Multisine(ms) = &settings.identification.excitation else {
+        return Err(pre_err(
+            "only a multisine identification can run without its estimates",
+        ));
+    };
+    let multisine =
+        crate::excitation::Multisine::with_settings(env.n_zones(), span.seed, ms.clone())
+            .map_err(pre_err)?;
+    let sim_err = |context: &str| {
+        let context = context.to_string();
+        move |source| ExperimentError::Simulator { context, source }
+    };
+    progress.start(
+        "identification (plant only)",
+        span.n_samples as u64,
+        span.samples_per_day as u64,
+    );
+    let drive = (|| {
+        sim.measure(env).map_err(sim_err("identification start"))?;
+        let mut u_last = None;
+        for _ in 0..span.n_samples {
+            let u = multisine.input(sim.time_s());
+            sim.advance(&u, env).map_err(sim_err("identification"))?;
+            u_last = Some(u);
+            progress.advance(1);
+        }
+        u_last.ok_or_else(|| pre_err("no identification sample was run"))
+    })();
+    progress.finish(drive.is_ok());
+    let u_last = drive?;
+    Ok(PreControlOutcome {
+        last_measurement: sim.measure(env).map_err(sim_err("end of identification"))?,
+        u_last,
+        identification: None,
+        handoff: None,
+        trace: Vec::new(),
+    })
+}
+
 impl PreControl for MheIdentification {
     fn name(&self) -> &str {
         "mhe-identification"
@@ -188,15 +253,10 @@ impl PreControl for MheIdentification {
         span: &PreControlSpan,
         progress: &mut dyn Progress,
     ) -> Result<PreControlOutcome, ExperimentError> {
-        let settings = AdaptiveSettings {
-            form: self.form,
-            mhe: self.settings.clone(),
-            mpc: LbmpcController::default_settings(),
-            identification: Identification {
-                samples: span.n_samples,
-                excitation: Excitation::Multisine(MultisineSettings::default()),
-            },
-        };
+        let settings = self.adaptive_settings(span);
+        if span.drive_only {
+            return drive_excitation(sim, env, span, &settings, progress);
+        }
         let (mut ctl, fit) = match &self.offline {
             Some(o) => {
                 let d = |t_s: f64| env.learned_disturbance(t_s);

@@ -29,6 +29,9 @@ pub struct PreControlSpan {
     pub samples_per_day: usize,
     /// The experiment's seed (random initial parameters, excitation phases).
     pub seed: u64,
+    /// No controller after the phase uses its estimates, report or hand-off: the phase
+    /// may only drive the plant exactly as it would have (an open-loop excitation can).
+    pub drive_only: bool,
 }
 
 /// What the phase leaves for the control period.

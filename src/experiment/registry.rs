@@ -32,6 +32,8 @@ pub type ControllerConstructor =
 pub struct ControllerRegistry {
     entries: Vec<(String, ControllerConstructor)>,
     planned: Vec<(String, String)>,
+    /// Names whose constructors read [`ControllerSetup::handoff`].
+    handoff_users: Vec<String>,
 }
 
 impl Default for ControllerRegistry {
@@ -46,6 +48,7 @@ impl ControllerRegistry {
         Self {
             entries: Vec::new(),
             planned: Vec::new(),
+            handoff_users: Vec::new(),
         }
     }
 
@@ -71,7 +74,7 @@ impl ControllerRegistry {
                 )?) as Box<dyn SupervisoryController>)
             }),
         );
-        r.register(
+        r.register_using_handoff(
             "lbmpc",
             Box::new(|s: &ControllerSetup<'_>| {
                 Ok(Box::new(super::LbmpcController::new(
@@ -87,10 +90,29 @@ impl ControllerRegistry {
     pub fn register(&mut self, name: impl Into<String>, constructor: ControllerConstructor) {
         let name = name.into();
         self.planned.retain(|(n, _)| *n != name);
+        self.handoff_users.retain(|n| *n != name);
         match self.entries.iter_mut().find(|(n, _)| *n == name) {
             Some(e) => e.1 = constructor,
             None => self.entries.push((name, constructor)),
         }
+    }
+
+    /// As [`register`](Self::register), for a controller built from the identification
+    /// phase's hand-off: a run with it needs the phase's estimates, a run without may skip
+    /// them (see [`ExperimentConfig::skip_unused_estimates`](super::ExperimentConfig)).
+    pub fn register_using_handoff(
+        &mut self,
+        name: impl Into<String>,
+        constructor: ControllerConstructor,
+    ) {
+        let name = name.into();
+        self.register(name.clone(), constructor);
+        self.handoff_users.push(name);
+    }
+
+    /// Whether controller `name` is built from the identification phase's hand-off.
+    pub fn uses_handoff(&self, name: &str) -> bool {
+        self.handoff_users.iter().any(|n| n == name)
     }
 
     /// Marks `name` as planned: asking for it says why it is missing.

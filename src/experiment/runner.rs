@@ -78,6 +78,11 @@ pub fn run_experiment(
         dt_s: cfg.dt_s(),
         samples_per_day,
         seed: cfg.seed,
+        drive_only: cfg.skip_unused_estimates
+            && !cfg
+                .controllers
+                .iter()
+                .any(|c| hooks.registry.uses_handoff(c)),
     };
     let mut warmup;
     let pre: &mut dyn PreControl = match (&mut hooks.identification, cfg.id_days) {
