@@ -24,7 +24,8 @@ use serde_json::{json, Value};
 
 use lbmpc::building::Building;
 use lbmpc::excitation::Multisine;
-use lbmpc::experiment::{learned_forecast, Environment, Forecast};
+use lbmpc::site::{Forecast, Site};
+
 use lbmpc::identification::{reference_params, warm_up, BuildingPlant, IdentificationPlant};
 use lbmpc::mhe::{MheSettings, MovingHorizonEstimator};
 use lbmpc::model::{HvacModel, LearnedModel, LearnedModelSpec, MapForm};
@@ -336,7 +337,7 @@ fn mpc_model_loop(
     t0_s: f64,
     steps: usize,
 ) -> Result<(Vec<Sample>, Vec<Sample>), Box<dyn std::error::Error>> {
-    let env = Environment::new(Weather::embedded_june_miami(), building.clone())?;
+    let env = Site::new(Weather::embedded_june_miami(), building.clone())?;
     let n_h = settings.horizon;
     let forecast = Forecast::new(&env, t0_s, settings.dt_s, n_h + steps + 1);
     let mut mpc = EconomicMpc::new(model.clone(), settings.clone())?;
@@ -345,7 +346,7 @@ fn mpc_model_loop(
     let taus = mpc.problem().nlp.point_taus();
     for k in 0..steps {
         let view = forecast.view(k, n_h).ok_or("forecast too short")?;
-        let f = learned_forecast(&view);
+        let f = view.learned_mpc_forecast();
         let step = mpc.step(&MpcInput {
             xc: &xc,
             xd: &xd,

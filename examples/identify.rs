@@ -31,11 +31,12 @@ use lbmpc::excitation::Multisine;
 use lbmpc::experiment::MonthDay;
 use lbmpc::identification::{
     offline_fit, reference_params, run_identification, warm_up, BmsLog, BuildingPlant,
-    IdentificationConfig, IdentificationPlant, LearnedPlant, Site,
+    IdentificationConfig, IdentificationPlant, LearnedPlant,
 };
 use lbmpc::mhe::{MheSettings, MovingHorizonEstimator};
 use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
 use lbmpc::plant::SimulatorConfig;
+use lbmpc::site::Site;
 use lbmpc::weather::{Calendar, Weather};
 
 /// Identification from random parameters under multisine excitation (docs/design.md §10).
@@ -230,7 +231,7 @@ impl TryFrom<Cli> for Args {
 fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std::error::Error>> {
     let building = Building::office5();
     // The learned model's disturbances at any time, for the offline fit's replays.
-    let site = Site::new(&building, weather.clone());
+    let site = Site::new(weather.clone(), building.clone())?;
     let model = LearnedModel::new(LearnedModelSpec::from_building(&building, a.form))?;
     let dt_s = a.settings.dt_s;
     let t_start = Calendar::t_s_of_date(a.start.0, a.start.1).ok_or("bad --start date")?;
@@ -252,7 +253,6 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
         }
     );
     let mut plant: Box<dyn IdentificationPlant> = if a.learned_plant {
-        let site = Site::new(&building, weather);
         let p_true = reference_params(&model, &building)?;
         let n = building.n_zones();
         let mut x0 = vec![23.0; n];
@@ -261,7 +261,7 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
         Box::new(LearnedPlant::new(
             model.clone(),
             p_true,
-            site,
+            site.clone(),
             x0,
             t0,
             dt_s,
@@ -278,7 +278,7 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
     warm_up(plant.as_mut(), &excitation, warm_samples)?;
     let mut p0 = model.random_params(a.seed);
     if let Some(log) = &log {
-        let d = |t_s: f64| site.model_disturbance(t_s);
+        let d = |t_s: f64| site.learned_disturbance(t_s);
         let fit = offline_fit(&model, &a.settings, &p0, log, &d, a.offline_passes)?;
         let last = fit.passes.last().map_or(f64::NAN, |p| p.replay_rmse_k);
         println!(

@@ -24,6 +24,7 @@ pub mod nlp;
 pub mod plant;
 pub mod provenance;
 pub mod schedule;
+pub mod site;
 pub mod transcription;
 pub mod weather;
 

@@ -7,16 +7,17 @@ use lbmpc::adaptive::{
     AdaptiveController, AdaptiveError, AdaptiveSettings, BmsSample, Excitation, Identification,
 };
 use lbmpc::building::Building;
-use lbmpc::experiment::{bms_sample, learned_forecast, Environment, Forecast};
+use lbmpc::experiment::bms_sample;
 use lbmpc::mhe::MheSettings;
 use lbmpc::mpc::MpcSettings;
 use lbmpc::plant::{Simulator, SimulatorConfig};
+use lbmpc::site::{Forecast, Site};
 use lbmpc::weather::{Calendar, Weather};
 
 #[test]
 fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
     let building = Building::office5();
-    let env = Environment::new(Weather::embedded_june_miami(), building.clone()).unwrap();
+    let env = Site::new(Weather::embedded_june_miami(), building.clone()).unwrap();
     let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 6.0 * 3600.0;
     let params = env.plant_params().clone();
     let mut sim = Simulator::new(
@@ -52,7 +53,7 @@ fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
     let mut mpc_steps = 0;
     for k in 0..samples {
         let view = forecast.view(k, horizon).unwrap();
-        let f = learned_forecast(&view);
+        let f = view.learned_mpc_forecast();
         let sample = bms_sample(&m, &view);
         let out_a = a.step(&sample, &f).unwrap();
         if let Some(b) = b.as_mut() {
@@ -92,7 +93,7 @@ fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
 #[test]
 fn an_rbc_identification_learns_its_trust_region_from_the_inputs_it_applied() {
     let building = Building::office5();
-    let env = Environment::new(Weather::embedded_june_miami(), building.clone()).unwrap();
+    let env = Site::new(Weather::embedded_june_miami(), building.clone()).unwrap();
     let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 8.0 * 3600.0;
     let params = env.plant_params().clone();
     let mut sim = Simulator::new(
@@ -120,7 +121,7 @@ fn an_rbc_identification_learns_its_trust_region_from_the_inputs_it_applied() {
     for k in 0..=samples {
         let view = forecast.view(k, horizon).unwrap();
         let out = ctl
-            .step(&bms_sample(&m, &view), &learned_forecast(&view))
+            .step(&bms_sample(&m, &view), &view.learned_mpc_forecast())
             .unwrap();
         assert_eq!(out.identifying, k < samples, "sample {k}");
         if out.identifying {

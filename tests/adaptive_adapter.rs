@@ -6,13 +6,13 @@
 use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings, Identification};
 use lbmpc::building::Building;
 use lbmpc::experiment::{
-    bms_sample, learned_forecast, run_closed_loop, ControllerSetup, Environment, Forecast,
-    LbmpcController, LoopStart, SupervisoryController,
+    bms_sample, run_closed_loop, ControllerSetup, LbmpcController, LoopStart, SupervisoryController,
 };
 use lbmpc::identification::reference_params;
 use lbmpc::mhe::MheSettings;
 use lbmpc::model::{LearnedModel, LearnedModelSpec};
 use lbmpc::plant::{PlantMeasurement, Simulator, SimulatorConfig};
+use lbmpc::site::{Forecast, Site};
 use lbmpc::weather::{Calendar, Weather};
 
 const SAMPLES: usize = 36;
@@ -22,7 +22,7 @@ const HORIZON: usize = 24;
 #[test]
 fn the_experiment_adapter_and_the_controller_give_identical_setpoints() {
     let building = Building::office5();
-    let env = Environment::new(Weather::embedded_june_miami(), building.clone()).unwrap();
+    let env = Site::new(Weather::embedded_june_miami(), building.clone()).unwrap();
     let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 6.0 * 3600.0;
     let params = env.plant_params().clone();
     let mut sim = Simulator::new(
@@ -91,7 +91,7 @@ fn the_experiment_adapter_and_the_controller_give_identical_setpoints() {
     for (k, (m, u_adapter, adapter_ran_mpc)) in seen.iter().enumerate() {
         let view = forecast.view(k, HORIZON).unwrap();
         let sample = bms_sample(m, &view);
-        let out = direct.step(&sample, &learned_forecast(&view)).unwrap();
+        let out = direct.step(&sample, &view.learned_mpc_forecast()).unwrap();
         assert_eq!(&out.u, u_adapter, "sample {k}: setpoints differ");
         assert_eq!(out.mpc.is_some(), *adapter_ran_mpc, "sample {k}");
         assert_eq!(out.identifying, k < IDENTIFICATION, "sample {k}");

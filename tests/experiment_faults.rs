@@ -10,15 +10,16 @@ use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings};
 use lbmpc::building::Building;
 use lbmpc::controller::RbcKind;
 use lbmpc::experiment::{
-    run_experiment, ControllerRegistry, ControllerSetup, Environment, ExperimentConfig,
-    ExperimentError, ExperimentHooks, FaultConfig, LbmpcController, PreControl, PreControlOutcome,
-    PreControlSpan, Progress, RbcPreControl, Summary, SupervisoryController,
+    run_experiment, ControllerRegistry, ControllerSetup, ExperimentConfig, ExperimentError,
+    ExperimentHooks, FaultConfig, LbmpcController, PreControl, PreControlOutcome, PreControlSpan,
+    Progress, RbcPreControl, Summary, SupervisoryController,
 };
 use lbmpc::identification::reference_params;
 use lbmpc::mhe::{MheDefences, MheSettings};
 use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
 use lbmpc::mpc::MpcSettings;
 use lbmpc::plant::Simulator;
+use lbmpc::site::Site;
 
 /// An RBC warm-up that hands LBMPC an adaptive controller starting from the reference
 /// parameters (no identification samples), taking over from the RBC's last input.
@@ -31,7 +32,7 @@ impl PreControl for ReferenceHandoff {
     fn run(
         &mut self,
         sim: &mut Simulator,
-        env: &Environment,
+        env: &Site,
         span: &PreControlSpan,
         progress: &mut dyn Progress,
     ) -> Result<PreControlOutcome, ExperimentError> {

@@ -2,14 +2,15 @@
 //! times, and the stricter band and T_sc^u at the 07:00 and 19:00 nodes (docs/design.md §8).
 
 use lbmpc::building::Building;
-use lbmpc::experiment::{Environment, Forecast};
+use lbmpc::site::{Forecast, Site};
+
 use lbmpc::plant::Disturbance;
 use lbmpc::weather::{Calendar, Weather};
 
 const DT: f64 = 300.0;
 
-fn env() -> Environment {
-    Environment::new(Weather::embedded_june_miami(), Building::office5()).unwrap()
+fn env() -> Site {
+    Site::new(Weather::embedded_june_miami(), Building::office5()).unwrap()
 }
 
 #[test]

@@ -4,11 +4,12 @@
 use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings, Identification};
 use lbmpc::controller::RbcKind;
 use lbmpc::experiment::{
-    run_experiment, ControllerRegistry, ControllerSetup, Environment, ExperimentConfig,
-    ExperimentError, ExperimentHooks, PreControl, PreControlOutcome, PreControlSpan, Progress,
-    RbcController, SupervisoryController, SUMMARY_FILE,
+    run_experiment, ControllerRegistry, ControllerSetup, ExperimentConfig, ExperimentError,
+    ExperimentHooks, PreControl, PreControlOutcome, PreControlSpan, Progress, RbcController,
+    SupervisoryController, SUMMARY_FILE,
 };
 use lbmpc::plant::Simulator;
+use lbmpc::site::Site;
 
 /// Holds fixed setpoints over the phase and reports how many samples it ran.
 struct HoldSetpoints {
@@ -22,7 +23,7 @@ impl PreControl for HoldSetpoints {
     fn run(
         &mut self,
         sim: &mut Simulator,
-        env: &Environment,
+        env: &Site,
         span: &PreControlSpan,
         progress: &mut dyn Progress,
     ) -> Result<PreControlOutcome, ExperimentError> {
@@ -143,7 +144,7 @@ fn the_identification_phase_without_estimates_drives_the_plant_identically() {
     use lbmpc::plant::SimulatorConfig;
     use lbmpc::weather::{Calendar, Weather};
 
-    let env = Environment::new(Weather::embedded_june_miami(), Building::office5()).unwrap();
+    let env = Site::new(Weather::embedded_june_miami(), Building::office5()).unwrap();
     let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 6.0 * 3600.0;
     let run = |drive_only: bool| {
         let params = env.plant_params().clone();
@@ -196,7 +197,7 @@ impl PreControl for RecordDriveOnly {
     fn run(
         &mut self,
         sim: &mut Simulator,
-        env: &Environment,
+        env: &Site,
         span: &PreControlSpan,
         progress: &mut dyn Progress,
     ) -> Result<PreControlOutcome, ExperimentError> {

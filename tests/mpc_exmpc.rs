@@ -4,100 +4,27 @@ use std::sync::Arc;
 
 use lbmpc::building::Building;
 use lbmpc::controller::{Rbc, RbcKind, RbcObservation, RuleBasedController};
-use lbmpc::mpc::{EconomicMpc, InputSource, MpcForecast, MpcInput, MpcSettings};
-use lbmpc::plant::{PlantDisturbance, PlantModel, PlantParams, Simulator, SimulatorConfig};
-use lbmpc::schedule::Schedule;
+use lbmpc::mpc::{EconomicMpc, InputSource, MpcInput, MpcSettings};
+use lbmpc::plant::{PlantModel, Simulator, SimulatorConfig};
+use lbmpc::site::Site;
 use lbmpc::weather::{Calendar, Weather};
 
-struct Site {
-    building: Building,
-    params: PlantParams,
-    weather: Weather,
-    schedule: Schedule,
-    azimuths: Vec<f64>,
+/// The paper's RBC on the measured zones and the band in force at `t_s`.
+fn rbc_input(site: &Site, rbc: &mut Rbc, t_s: f64, t_zone: &[f64]) -> Vec<f64> {
+    let band = site.schedule().comfort_band(t_s);
+    let n = t_zone.len();
+    rbc.decide(&RbcObservation {
+        t_s,
+        t_zone_c: t_zone,
+        t_heat_c: &vec![band.t_heat_c; n],
+        t_cool_c: &vec![band.t_cool_c; n],
+        occupied: site.schedule().occupied(t_s),
+    })
+    .unwrap()
 }
 
-impl Site {
-    fn office5() -> Self {
-        let building = Building::office5();
-        let params = PlantParams::from_building(&building).unwrap();
-        let weather = Weather::embedded_june_miami();
-        let schedule = Schedule::medium_office(weather.calendar());
-        let azimuths = building
-            .zones
-            .iter()
-            .map(|z| z.facade_azimuth_deg.unwrap_or(0.0))
-            .collect();
-        Self {
-            building,
-            params,
-            weather,
-            schedule,
-            azimuths,
-        }
-    }
-
-    fn disturbance(&self, t_s: f64) -> PlantDisturbance {
-        let n = self.building.zones.len();
-        let mut fac = vec![0.0; n];
-        self.weather
-            .facade_irradiances_into(t_s, &self.azimuths, &mut fac);
-        for (i, z) in self.building.zones.iter().enumerate() {
-            if !z.is_perimeter() {
-                fac[i] = 0.0;
-            }
-        }
-        PlantDisturbance {
-            t_amb_c: self.weather.at(t_s).t_amb_c,
-            i_facade_w_per_m2: fac,
-            q_occ_w: self
-                .schedule
-                .internal_gains_w(t_s, &self.params.floor_area_m2),
-        }
-    }
-
-    /// EXMPC's forecast at nodes t_k + l·Δt: the plant's data vector with Q_other = 0.
-    fn forecast(&self, t_k: f64, horizon: usize) -> MpcForecast {
-        let dt = 300.0;
-        let nodes: Vec<f64> = (0..=horizon).map(|l| t_k + l as f64 * dt).collect();
-        MpcForecast {
-            disturbances: nodes
-                .iter()
-                .map(|&t| {
-                    let d = self.disturbance(t);
-                    let mut v = vec![d.t_amb_c];
-                    v.extend(d.i_facade_w_per_m2);
-                    v.extend(d.q_occ_w);
-                    v.extend(vec![0.0; self.building.zones.len()]);
-                    v
-                })
-                .collect(),
-            comfort_c: nodes
-                .iter()
-                .map(|&t| {
-                    let b = self.schedule.comfort_band_strict(t, dt);
-                    (b.t_heat_c, b.t_cool_c)
-                })
-                .collect(),
-            t_sc_upper_c: nodes
-                .iter()
-                .map(|&t| self.schedule.t_sc_upper_strict_c(t, dt))
-                .collect(),
-        }
-    }
-
-    fn rbc_input(&self, rbc: &mut Rbc, t_s: f64, t_zone: &[f64]) -> Vec<f64> {
-        let band = self.schedule.comfort_band(t_s);
-        let n = t_zone.len();
-        rbc.decide(&RbcObservation {
-            t_s,
-            t_zone_c: t_zone,
-            t_heat_c: &vec![band.t_heat_c; n],
-            t_cool_c: &vec![band.t_cool_c; n],
-            occupied: self.schedule.occupied(t_s),
-        })
-        .unwrap()
-    }
+fn office5() -> Site {
+    Site::new(Weather::embedded_june_miami(), Building::office5()).unwrap()
 }
 
 /// The plant run by the RBC from 1 June 00:00 until `until_s`, noise-free measurements.
@@ -108,9 +35,9 @@ fn plant_under_rbc(site: &Site, until_s: f64) -> (Simulator, Vec<f64>) {
         ..SimulatorConfig::default()
     };
     let mut sim = Simulator::new(
-        site.params.clone(),
+        site.plant_params().clone(),
         cfg,
-        site.params.initial_state(24.0),
+        site.plant_params().initial_state(24.0),
         t0,
     )
     .unwrap();
@@ -119,20 +46,20 @@ fn plant_under_rbc(site: &Site, until_s: f64) -> (Simulator, Vec<f64>) {
     while sim.time_s() < until_s - 1.0 {
         let t = sim.time_s();
         let tz = sim.state()[..5].to_vec();
-        u = site.rbc_input(&mut rbc, t, &tz);
-        sim.advance(&u, &|t: f64| site.disturbance(t)).unwrap();
+        u = rbc_input(site, &mut rbc, t, &tz);
+        sim.advance(&u, site).unwrap();
     }
     (sim, u)
 }
 
 #[test]
 fn exmpc_solves_an_occupied_morning_and_warm_starts_faster() {
-    let site = Site::office5();
+    let site = office5();
     let t_k = Calendar::t_s_of_date(6, 5).unwrap() + 8.0 * 3600.0;
     let (sim, u_prev) = plant_under_rbc(&site, t_k);
-    let model = Arc::new(PlantModel::new(site.params.clone()));
+    let model = Arc::new(PlantModel::new(site.plant_params().clone()));
     let mut mpc = EconomicMpc::new(model, MpcSettings::default()).unwrap();
-    let f = site.forecast(t_k, 48);
+    let f = site.plant_forecast(t_k, 300.0, 48);
     let step = mpc
         .step(&MpcInput {
             xc: sim.state(),
@@ -165,8 +92,8 @@ fn exmpc_solves_an_occupied_morning_and_warm_starts_faster() {
     }
     // Warm start on the next sample, after the plant moved under the first input.
     let mut sim2 = sim.clone();
-    sim2.advance(&u, &|t: f64| site.disturbance(t)).unwrap();
-    let f2 = site.forecast(t_k + 300.0, 48);
+    sim2.advance(&u, &site).unwrap();
+    let f2 = site.plant_forecast(t_k + 300.0, 300.0, 48);
     let warm = mpc
         .step(&MpcInput {
             xc: sim2.state(),
@@ -189,11 +116,11 @@ fn exmpc_solves_an_occupied_morning_and_warm_starts_faster() {
 #[test]
 fn an_instance_written_read_back_and_solved_gives_the_same_objective() {
     use lbmpc::mpc::{ModelKind, MpcInstance};
-    let site = Site::office5();
+    let site = office5();
     let t_k = Calendar::t_s_of_date(6, 5).unwrap() + 14.0 * 3600.0;
     let (sim, u_prev) = plant_under_rbc(&site, t_k);
     let settings = MpcSettings::default().horizon(12);
-    let f = site.forecast(t_k, 12);
+    let f = site.plant_forecast(t_k, 300.0, 12);
     let input = MpcInput {
         xc: sim.state(),
         xd: &[],
@@ -201,12 +128,12 @@ fn an_instance_written_read_back_and_solved_gives_the_same_objective() {
         u_prev: &u_prev,
         forecast: &f,
     };
-    let model = Arc::new(PlantModel::new(site.params.clone()));
+    let model = Arc::new(PlantModel::new(site.plant_params().clone()));
     let mut mpc = EconomicMpc::new(model, settings.clone()).unwrap();
     let step = mpc.step(&input).unwrap();
     assert!(step.status.is_success(), "{:?}", step.status);
     let inst = MpcInstance::new(
-        &site.building,
+        site.building(),
         ModelKind::Plant,
         &settings,
         t_k,
@@ -243,12 +170,12 @@ fn an_instance_written_read_back_and_solved_gives_the_same_objective() {
 
 #[test]
 fn a_failed_solve_falls_back_to_the_shifted_plan_then_reports_no_plan() {
-    let site = Site::office5();
+    let site = office5();
     let t_k = Calendar::t_s_of_date(6, 5).unwrap() + 10.0 * 3600.0;
     let (mut sim, u_prev) = plant_under_rbc(&site, t_k);
-    let model = Arc::new(PlantModel::new(site.params.clone()));
+    let model = Arc::new(PlantModel::new(site.plant_params().clone()));
     let mut mpc = EconomicMpc::new(model, MpcSettings::default().horizon(4)).unwrap();
-    let f = site.forecast(t_k, 4);
+    let f = site.plant_forecast(t_k, 300.0, 4);
     let input = MpcInput {
         xc: sim.state(),
         xd: &[],
@@ -266,8 +193,8 @@ fn a_failed_solve_falls_back_to_the_shifted_plan_then_reports_no_plan() {
     let mut u = ok.u.clone().unwrap();
     let mut sources = Vec::new();
     for k in 1..=4 {
-        sim.advance(&u, &|t: f64| site.disturbance(t)).unwrap();
-        let f = site.forecast(t_k + 300.0 * k as f64, 4);
+        sim.advance(&u, &site).unwrap();
+        let f = site.plant_forecast(t_k + 300.0 * k as f64, 300.0, 4);
         let step = mpc
             .step(&MpcInput {
                 xc: sim.state(),
@@ -301,17 +228,17 @@ fn a_failed_solve_falls_back_to_the_shifted_plan_then_reports_no_plan() {
 
 #[test]
 fn from_far_outside_the_band_the_problem_stays_solvable_and_recovers_comfort() {
-    let site = Site::office5();
+    let site = office5();
     let t_k = Calendar::t_s_of_date(6, 5).unwrap() + 9.0 * 3600.0;
     let (sim, u_prev) = plant_under_rbc(&site, t_k);
     let mut x = sim.state().to_vec();
-    let l = site.params.layout();
+    let l = site.plant_params().layout();
     for i in 0..5 {
         x[l.t_a(i)] = 30.0;
     }
-    let model = Arc::new(PlantModel::new(site.params.clone()));
+    let model = Arc::new(PlantModel::new(site.plant_params().clone()));
     let mut mpc = EconomicMpc::new(model, MpcSettings::default().horizon(24)).unwrap();
-    let f = site.forecast(t_k, 24);
+    let f = site.plant_forecast(t_k, 300.0, 24);
     let step = mpc
         .step(&MpcInput {
             xc: &x,
@@ -338,16 +265,16 @@ fn from_far_outside_the_band_the_problem_stays_solvable_and_recovers_comfort() {
 
 #[test]
 fn warm_starts_take_fewer_iterations_than_cold_over_24_samples() {
-    let site = Site::office5();
+    let site = office5();
     let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 7.0 * 3600.0;
     let (mut sim, mut u) = plant_under_rbc(&site, t0);
-    let model = Arc::new(PlantModel::new(site.params.clone()));
+    let model = Arc::new(PlantModel::new(site.plant_params().clone()));
     let settings = MpcSettings::default().horizon(12);
     let mut warm = EconomicMpc::new(model.clone(), settings.clone()).unwrap();
     let mut cold = EconomicMpc::new(model, settings.warm_start(false)).unwrap();
     let (mut it_warm, mut it_cold) = (Vec::new(), Vec::new());
     for k in 0..24 {
-        let f = site.forecast(t0 + 300.0 * k as f64, 12);
+        let f = site.plant_forecast(t0 + 300.0 * k as f64, 300.0, 12);
         let input = MpcInput {
             xc: sim.state(),
             xd: &[],
@@ -364,7 +291,7 @@ fn warm_starts_take_fewer_iterations_than_cold_over_24_samples() {
             it_cold.push(c.iterations as f64);
         }
         u = w.u.unwrap();
-        sim.advance(&u, &|t: f64| site.disturbance(t)).unwrap();
+        sim.advance(&u, &site).unwrap();
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     println!(

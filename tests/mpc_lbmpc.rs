@@ -9,8 +9,8 @@ use std::sync::Arc;
 use lbmpc::building::Building;
 use lbmpc::controller::RbcKind;
 use lbmpc::experiment::{
-    learned_forecast, run_experiment, ControllerError, ControllerRegistry, ControllerSetup,
-    Decision, ExperimentConfig, ExperimentHooks, RbcController, SampleContext, SolveStats,
+    run_experiment, ControllerError, ControllerRegistry, ControllerSetup, Decision,
+    ExperimentConfig, ExperimentHooks, RbcController, SampleContext, SolveStats,
     SupervisoryController,
 };
 use lbmpc::identification::reference_params;
@@ -58,7 +58,7 @@ impl SupervisoryController for ReferenceLbmpc {
         let m = &ctx.measurement.measured;
         let mut xd = vec![m.t_sc_c];
         xd.extend_from_slice(&m.t_sh_c);
-        let f = learned_forecast(&ctx.forecast);
+        let f = ctx.forecast.learned_mpc_forecast();
         let input = MpcInput {
             xc: &m.t_a_c,
             xd: &xd,

@@ -53,6 +53,7 @@ use crate::controller::{PaperRbcConfig, Rbc, RbcKind, RbcObservation, RuleBasedC
 use crate::excitation::{ExcitationError, Multisine};
 use crate::identification::{offline_fit, BmsLog, IdentificationError, OfflineFit};
 use crate::mhe::{DefenceCounts, MheError, MheEstimate, MovingHorizonEstimator};
+use crate::model::learned::Measured;
 use crate::model::{LearnedModel, LearnedModelSpec};
 use crate::mpc::{EconomicMpc, InputSource, MpcError, MpcForecast, MpcInput, MpcSettings, MpcStep};
 use crate::nlp::WarmStart;
@@ -355,9 +356,7 @@ impl AdaptiveController {
                 return Err(AdaptiveError::Shape { what, got, want: n });
             }
         }
-        let mut y = sample.t_zone_c.clone();
-        y.push(sample.t_sc_c);
-        y.extend_from_slice(&sample.t_sh_c);
+        let y = Measured::pack(&sample.t_zone_c, sample.t_sc_c, &sample.t_sh_c);
         let d0 = forecast.disturbances.first().ok_or(MpcError::Shape {
             what: "forecast.disturbances",
             got: 0,

@@ -6,7 +6,7 @@ use std::time::Instant;
 use crate::plant::{PlantMeasurement, Simulator};
 
 use super::{
-    Decision, Environment, ExperimentError, FaultInjector, Forecast, SampleContext, SampleRecord,
+    Decision, ExperimentError, FaultInjector, Forecast, SampleContext, SampleRecord, Site,
     SolverFaults, SupervisoryController,
 };
 
@@ -35,7 +35,7 @@ pub struct Step<'a> {
 /// Returns where the loop ended (the start of whatever follows).
 pub fn run_closed_loop(
     sim: &mut Simulator,
-    env: &Environment,
+    env: &Site,
     forecast: &Forecast,
     controller: &mut dyn SupervisoryController,
     start: LoopStart,
@@ -53,7 +53,7 @@ pub fn run_closed_loop(
 #[allow(clippy::too_many_arguments)]
 pub fn run_closed_loop_with_faults(
     sim: &mut Simulator,
-    env: &Environment,
+    env: &Site,
     forecast: &Forecast,
     controller: &mut dyn SupervisoryController,
     start: LoopStart,

@@ -4,11 +4,11 @@
 //! multisine identification samples; LBMPC then feeds it the plant's samples and applies
 //! its setpoints.
 
-use super::mpc_controller::{comfort_nodes, fallback_reason, mpc_stats, InstanceRecorder};
+use super::mpc_controller::{fallback_reason, mpc_stats, InstanceRecorder};
 use super::{
-    ControllerError, ControllerSetup, Decision, Environment, ExperimentError, Forecast,
-    ForecastView, PreControl, PreControlOutcome, PreControlSpan, Progress, SampleContext,
-    SolveStats, SupervisoryController,
+    ControllerError, ControllerSetup, Decision, ExperimentError, Forecast, ForecastView,
+    PreControl, PreControlOutcome, PreControlSpan, Progress, SampleContext, Site, SolveStats,
+    SupervisoryController,
 };
 use crate::adaptive::{
     AdaptiveController, AdaptiveSettings, BmsSample, Excitation, Identification, IterationLimits,
@@ -23,21 +23,6 @@ use crate::mhe::{DefenceCounts, MheEstimate, MheSettings};
 use crate::model::{LearnedModel, MapForm};
 use crate::mpc::{ModelKind, MpcForecast, MpcInput, MpcSettings};
 use crate::plant::{PlantMeasurement, Simulator};
-
-/// LBMPC's forecast: the learned model's data vector [T_amb, GHI, Q_occ] at every node.
-pub fn learned_forecast(view: &ForecastView<'_>) -> MpcForecast {
-    MpcForecast {
-        disturbances: (0..view.n_nodes())
-            .map(|l| {
-                let mut d = vec![view.t_amb_c(l), view.ghi_w_per_m2(l)];
-                d.extend_from_slice(view.q_occ_w(l));
-                d
-            })
-            .collect(),
-        comfort_c: comfort_nodes(view),
-        t_sc_upper_c: view.t_sc_upper_strict_nodes_c().to_vec(),
-    }
-}
 
 /// The BMS sample of a measurement, with the occupancy and comfort band in force at node 0.
 pub fn bms_sample(m: &PlantMeasurement, view: &ForecastView<'_>) -> BmsSample {
@@ -55,7 +40,7 @@ pub fn bms_sample(m: &PlantMeasurement, view: &ForecastView<'_>) -> BmsSample {
 /// The plant of the experiment seen as the identification loop's plant.
 struct ExperimentPlant<'a> {
     sim: &'a mut Simulator,
-    env: &'a Environment,
+    env: &'a Site,
 }
 
 impl IdentificationPlant for ExperimentPlant<'_> {
@@ -113,7 +98,7 @@ impl Identifier for IdentifyingController<'_> {
         y: &[f64],
         d: &[f64],
     ) -> Result<(MheEstimate, Vec<f64>), IdentificationError> {
-        let n = self.ctl.model().n_zones();
+        let (t_zone_c, t_sc_c, t_sh_c) = self.ctl.model().measured().split(y);
         let view = self
             .schedule
             .view(self.k, 0)
@@ -125,9 +110,9 @@ impl Identifier for IdentifyingController<'_> {
         let band = view.comfort_band(0);
         let sample = BmsSample {
             t_s,
-            t_zone_c: y[..n].to_vec(),
-            t_sc_c: y[n],
-            t_sh_c: y[n + 1..].to_vec(),
+            t_zone_c: t_zone_c.to_vec(),
+            t_sc_c,
+            t_sh_c: t_sh_c.to_vec(),
             occupied: view.occupied(0),
             comfort_c: (band.t_heat_c, band.t_cool_c),
         };
@@ -197,7 +182,7 @@ impl MheIdentification {
 /// state as with the MHE running. No report, trace or hand-off.
 fn drive_excitation(
     sim: &mut Simulator,
-    env: &Environment,
+    env: &Site,
     span: &PreControlSpan,
     settings: &AdaptiveSettings,
     progress: &mut dyn Progress,
@@ -249,7 +234,7 @@ impl PreControl for MheIdentification {
     fn run(
         &mut self,
         sim: &mut Simulator,
-        env: &Environment,
+        env: &Site,
         span: &PreControlSpan,
         progress: &mut dyn Progress,
     ) -> Result<PreControlOutcome, ExperimentError> {
@@ -391,7 +376,7 @@ impl SupervisoryController for LbmpcController {
     fn decide(&mut self, ctx: &SampleContext<'_>) -> Result<Decision, ControllerError> {
         let view = &ctx.forecast;
         let sample = bms_sample(ctx.measurement, view);
-        let forecast = learned_forecast(view);
+        let forecast = view.learned_mpc_forecast();
         let warm_start = self
             .recorder
             .due(ctx.k)

@@ -6,10 +6,8 @@
 mod closed_loop;
 mod config;
 mod controller;
-mod environment;
 mod error;
 mod faults;
-mod forecast;
 mod kpi;
 mod lbmpc;
 mod mpc_controller;
@@ -20,20 +18,20 @@ mod runner;
 mod summary;
 mod trajectory;
 
+use crate::site::{Forecast, ForecastView, Site};
+
 pub use closed_loop::{run_closed_loop, run_closed_loop_with_faults, LoopStart, Step};
 pub use config::{BuildingSource, ExperimentConfig, InstanceDump, MonthDay, WeatherSource};
 pub use controller::{
     ControllerError, Decision, RbcController, SampleContext, SolveStats, SupervisoryController,
 };
-pub use environment::Environment;
 pub use error::ExperimentError;
 pub use faults::{FaultConfig, FaultCounts, FaultInjector, FaultReport, SolverFaults};
-pub use forecast::{Forecast, ForecastView};
 pub use kpi::{
     discomfort, percentile_sorted, savings_pct, DiscomfortMeter, IterationSpread, SolveLog, Spread,
 };
-pub use lbmpc::{bms_sample, learned_forecast, LbmpcController, MheIdentification};
-pub use mpc_controller::{comfort_nodes, plant_forecast, ExmpcController};
+pub use lbmpc::{bms_sample, LbmpcController, MheIdentification};
+pub use mpc_controller::ExmpcController;
 pub use precontrol::{PreControl, PreControlOutcome, PreControlSpan, RbcPreControl};
 pub use progress::{
     Console, EventSink, PhaseState, Progress, ProgressEvent, Silent, Tee, WorkerBoard,

@@ -5,44 +5,16 @@
 use std::sync::Arc;
 
 use super::{
-    ControllerError, ControllerSetup, Decision, ForecastView, InstanceDump, RbcController,
-    SampleContext, SolveStats, SupervisoryController,
+    ControllerError, ControllerSetup, Decision, InstanceDump, RbcController, SampleContext,
+    SolveStats, SupervisoryController,
 };
 use crate::building::Building;
 use crate::controller::RbcKind;
 use crate::mpc::{
-    EconomicMpc, InputSource, ModelKind, MpcForecast, MpcInput, MpcInstance, MpcSettings, MpcStep,
+    EconomicMpc, InputSource, ModelKind, MpcInput, MpcInstance, MpcSettings, MpcStep,
 };
 use crate::nlp::WarmStart;
 use crate::plant::PlantModel;
-
-/// EXMPC's forecast: the plant's data vector [T_amb, I_facade, Q_occ, Q_other = 0] at every
-/// node (Q_other is unmeasured, so the exact-model MPC does not know it either).
-pub fn plant_forecast(view: &ForecastView<'_>) -> MpcForecast {
-    let nodes = 0..view.n_nodes();
-    MpcForecast {
-        disturbances: nodes
-            .clone()
-            .map(|l| {
-                let mut d = vec![view.t_amb_c(l)];
-                d.extend_from_slice(view.facade_w_per_m2(l));
-                d.extend_from_slice(view.q_occ_w(l));
-                d.resize(d.len() + view.n_zones(), 0.0);
-                d
-            })
-            .collect(),
-        comfort_c: comfort_nodes(view),
-        t_sc_upper_c: view.t_sc_upper_strict_nodes_c().to_vec(),
-    }
-}
-
-/// The strict comfort band (T_heat, T_cool) at every node of a forecast.
-pub fn comfort_nodes(view: &ForecastView<'_>) -> Vec<(f64, f64)> {
-    view.comfort_band_strict_nodes()
-        .iter()
-        .map(|b| (b.t_heat_c, b.t_cool_c))
-        .collect()
-}
 
 fn other(e: impl std::error::Error + Send + Sync + 'static) -> ControllerError {
     ControllerError::Other(Box::new(e))
@@ -141,7 +113,7 @@ impl SupervisoryController for ExmpcController {
     }
 
     fn decide(&mut self, ctx: &SampleContext<'_>) -> Result<Decision, ControllerError> {
-        let forecast = plant_forecast(&ctx.forecast);
+        let forecast = ctx.forecast.plant_mpc_forecast();
         let input = MpcInput {
             xc: &ctx.measurement.state,
             xd: &[],

@@ -12,7 +12,7 @@ use crate::controller::{PaperRbcConfig, RbcKind};
 use crate::plant::{PlantMeasurement, Simulator};
 
 use super::{
-    run_closed_loop, Environment, ExperimentError, Forecast, LoopStart, Progress, RbcController,
+    run_closed_loop, ExperimentError, Forecast, LoopStart, Progress, RbcController, Site,
     SupervisoryController,
 };
 
@@ -58,7 +58,7 @@ pub trait PreControl {
     fn run(
         &mut self,
         sim: &mut Simulator,
-        env: &Environment,
+        env: &Site,
         span: &PreControlSpan,
         progress: &mut dyn Progress,
     ) -> Result<PreControlOutcome, ExperimentError>;
@@ -90,7 +90,7 @@ impl PreControl for RbcPreControl {
     fn run(
         &mut self,
         sim: &mut Simulator,
-        env: &Environment,
+        env: &Site,
         span: &PreControlSpan,
         progress: &mut dyn Progress,
     ) -> Result<PreControlOutcome, ExperimentError> {

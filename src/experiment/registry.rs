@@ -5,13 +5,13 @@
 use crate::controller::RbcKind;
 use crate::plant::PlantParams;
 
-use super::{ControllerError, Environment, ExperimentError, RbcController, SupervisoryController};
+use super::{ControllerError, ExperimentError, RbcController, Site, SupervisoryController};
 
 /// What a controller's constructor gets: the shared environment, the plant parameters
 /// (EXMPC uses them), the sample time, the seed and what the pre-control phase handed on.
 pub struct ControllerSetup<'a> {
     /// Weather, schedules and building.
-    pub env: &'a Environment,
+    pub env: &'a Site,
     /// The ground-truth plant's parameters.
     pub plant_params: &'a PlantParams,
     /// Sample time Δt, s.

@@ -12,10 +12,10 @@ use crate::plant::Simulator;
 
 use super::{
     run_closed_loop_with_faults, ControllerFailure, ControllerRegistry, ControllerSetup,
-    ControllerSummary, DiscomfortMeter, Environment, ExperimentConfig, ExperimentError,
-    FaultConfig, FaultInjector, FaultReport, Forecast, IpoptIterations, IterationSpread, LoopStart,
-    PreControl, PreControlOutcome, PreControlSpan, Progress, RbcPreControl, Scenario, Silent,
-    SolveLog, SolveMs, Spread, Summary, TrajectoryWriter,
+    ControllerSummary, DiscomfortMeter, ExperimentConfig, ExperimentError, FaultConfig,
+    FaultInjector, FaultReport, Forecast, IpoptIterations, IterationSpread, LoopStart, PreControl,
+    PreControlOutcome, PreControlSpan, Progress, RbcPreControl, Scenario, Silent, Site, SolveLog,
+    SolveMs, Spread, Summary, TrajectoryWriter,
 };
 
 /// File name of the report in the output directory.
@@ -55,7 +55,7 @@ pub fn run_experiment(
         hooks.registry.check(name)?;
     }
     let samples_per_day = cfg.samples_per_day()?;
-    let env = Environment::new(cfg.weather.load()?, cfg.building.load()?)?;
+    let env = Site::new(cfg.weather.load()?, cfg.building.load()?)?;
     std::fs::create_dir_all(&cfg.out_dir)
         .map_err(|e| ExperimentError::config("out_dir", cfg.out_dir.display(), e.to_string()))?;
     let summary_path = cfg.out_dir.join(SUMMARY_FILE);
@@ -177,7 +177,7 @@ pub fn run_experiment(
 
 /// The control period's shared starting point.
 struct ControlRun<'a> {
-    env: &'a Environment,
+    env: &'a Site,
     sim_at_start: &'a Simulator,
     outcome: &'a PreControlOutcome,
     n_samples: usize,

@@ -17,7 +17,7 @@ const SANS_FAMILIES: [&str; 6] = [
     "FreeSans",
 ];
 
-/// Environment variable naming an extra directory of font files.
+/// Site variable naming an extra directory of font files.
 pub const FONT_DIR_ENV: &str = "LBMPC_FONT_DIR";
 
 fn font_database() -> Result<Arc<fontdb::Database>, FigureError> {

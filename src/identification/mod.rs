@@ -27,7 +27,7 @@ pub use metrics::{
     PredictionRecord, PredictionRmse, SolveStats, DIVERGED_K, PREDICTION_SUBSTEPS,
 };
 pub(crate) use plant::states_of;
-pub use plant::{BuildingPlant, IdentificationPlant, LearnedPlant, Site, StateSample};
+pub use plant::{BuildingPlant, IdentificationPlant, LearnedPlant, StateSample};
 pub use reference::reference_params;
 
 use crate::building::BuildingError;

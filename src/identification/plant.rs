@@ -9,9 +9,10 @@ use rand_distr::{Distribution, Normal};
 
 use super::IdentificationError;
 use crate::building::Building;
+use crate::model::learned::Measured;
 use crate::model::LearnedModel;
-use crate::plant::{PlantDisturbance, PlantMeasurement, PlantParams, Simulator, SimulatorConfig};
-use crate::schedule::Schedule;
+use crate::plant::{PlantMeasurement, Simulator, SimulatorConfig};
+use crate::site::Site;
 use crate::weather::Weather;
 
 /// One measurement of the learned-model states, noisy and exact.
@@ -39,62 +40,6 @@ pub trait IdentificationPlant {
     fn advance(&mut self, u: &[f64]) -> Result<StateSample, IdentificationError>;
 }
 
-/// Weather, schedule and the building data the disturbances need.
-#[derive(Debug, Clone)]
-pub struct Site {
-    /// Weather year.
-    pub weather: Weather,
-    /// Internal gains and comfort schedules on the weather's calendar.
-    pub schedule: Schedule,
-    /// Facade azimuth per zone (NaN for interior zones: no facade irradiance).
-    pub azimuths_deg: Vec<f64>,
-    /// Floor area per zone, m² (scales the internal gains).
-    pub floor_areas_m2: Vec<f64>,
-}
-
-impl Site {
-    /// The site of `building` with `weather` and the medium-office schedules.
-    pub fn new(building: &Building, weather: Weather) -> Self {
-        let schedule = Schedule::medium_office(weather.calendar());
-        Self {
-            azimuths_deg: building
-                .zones
-                .iter()
-                .map(|z| z.facade_azimuth_deg.unwrap_or(f64::NAN))
-                .collect(),
-            floor_areas_m2: building.zones.iter().map(|z| z.floor_area_m2).collect(),
-            weather,
-            schedule,
-        }
-    }
-
-    /// The plant's disturbances at `t_s` (facade irradiance, internal gains).
-    pub fn plant_disturbance(&self, t_s: f64) -> PlantDisturbance {
-        let n = self.azimuths_deg.len();
-        let mut i_facade = vec![0.0; n];
-        self.weather
-            .facade_irradiances_into(t_s, &self.azimuths_deg, &mut i_facade);
-        for (v, az) in i_facade.iter_mut().zip(&self.azimuths_deg) {
-            if az.is_nan() {
-                *v = 0.0;
-            }
-        }
-        PlantDisturbance {
-            t_amb_c: self.weather.at(t_s).t_amb_c,
-            i_facade_w_per_m2: i_facade,
-            q_occ_w: self.schedule.internal_gains_w(t_s, &self.floor_areas_m2),
-        }
-    }
-
-    /// The learned model's measured disturbances at `t_s`: [T_amb, GHI, Q_occ (n)].
-    pub fn model_disturbance(&self, t_s: f64) -> Vec<f64> {
-        let w = self.weather.at(t_s);
-        let mut d = vec![w.t_amb_c, w.ghi_w_per_m2];
-        d.extend(self.schedule.internal_gains_w(t_s, &self.floor_areas_m2));
-        d
-    }
-}
-
 /// The ground-truth plant (docs/design.md §4) in its site.
 #[derive(Debug, Clone)]
 pub struct BuildingPlant {
@@ -103,12 +48,7 @@ pub struct BuildingPlant {
 }
 
 pub(crate) fn states_of(m: &PlantMeasurement) -> (Vec<f64>, Vec<f64>) {
-    let pack = |a: &crate::plant::AirTemperatures| {
-        let mut v = a.t_a_c.clone();
-        v.push(a.t_sc_c);
-        v.extend_from_slice(&a.t_sh_c);
-        v
-    };
+    let pack = |a: &crate::plant::AirTemperatures| Measured::pack(&a.t_a_c, a.t_sc_c, &a.t_sh_c);
     (pack(&m.measured), pack(&m.exact))
 }
 
@@ -121,13 +61,11 @@ impl BuildingPlant {
         t0_s: f64,
         initial_c: f64,
     ) -> Result<Self, IdentificationError> {
-        let params = PlantParams::from_building(building)?;
+        let site = Site::new(weather, building.clone())?;
+        let params = site.plant_params().clone();
         let x0 = params.initial_state(initial_c);
         let sim = Simulator::new(params, config, x0, t0_s)?;
-        Ok(Self {
-            sim,
-            site: Site::new(building, weather),
-        })
+        Ok(Self { sim, site })
     }
 
     /// The simulator (true state, energy meters).
@@ -143,17 +81,16 @@ impl BuildingPlant {
 
 impl IdentificationPlant for BuildingPlant {
     fn n_zones(&self) -> usize {
-        self.site.floor_areas_m2.len()
+        self.site.n_zones()
     }
     fn time_s(&self) -> f64 {
         self.sim.time_s()
     }
     fn model_disturbance(&self, t_s: f64) -> Vec<f64> {
-        self.site.model_disturbance(t_s)
+        self.site.learned_disturbance(t_s)
     }
     fn measure(&mut self) -> Result<StateSample, IdentificationError> {
-        let Self { sim, site } = self;
-        let m = sim.measure(&|t: f64| site.plant_disturbance(t))?;
+        let m = self.sim.measure(&self.site)?;
         let (measured, exact) = states_of(&m);
         Ok(StateSample {
             t_s: m.t_s,
@@ -162,8 +99,7 @@ impl IdentificationPlant for BuildingPlant {
         })
     }
     fn advance(&mut self, u: &[f64]) -> Result<StateSample, IdentificationError> {
-        let Self { sim, site } = self;
-        let m = sim.advance(u, &|t: f64| site.plant_disturbance(t))?;
+        let m = self.sim.advance(u, &self.site)?;
         let (measured, exact) = states_of(&m);
         Ok(StateSample {
             t_s: m.t_s,
@@ -201,12 +137,12 @@ impl LearnedPlant {
         noise_std_k: f64,
         seed: u64,
     ) -> Result<Self, IdentificationError> {
-        let n = model.n_zones();
-        if x0.len() != 2 * n + 1 {
+        let want = model.states().len();
+        if x0.len() != want {
             return Err(IdentificationError::Shape {
                 what: "x0",
                 got: x0.len(),
-                want: 2 * n + 1,
+                want,
             });
         }
         if params.len() != model.n_params() {
@@ -255,19 +191,19 @@ impl IdentificationPlant for LearnedPlant {
         self.t_s
     }
     fn model_disturbance(&self, t_s: f64) -> Vec<f64> {
-        self.site.model_disturbance(t_s)
+        self.site.learned_disturbance(t_s)
     }
     fn measure(&mut self) -> Result<StateSample, IdentificationError> {
         Ok(self.sample())
     }
     fn advance(&mut self, u: &[f64]) -> Result<StateSample, IdentificationError> {
-        let n = self.model.n_zones();
-        let d = self.site.model_disturbance(self.t_s);
+        let x = self.model.states();
+        let d = self.site.learned_disturbance(self.t_s);
         let substeps = (self.dt_s / 15.0).round().max(1.0) as usize;
         let traj = self.model.simulate(
             &self.params,
-            &self.x[..n],
-            &self.x[n..],
+            &self.x[x.continuous()],
+            &self.x[x.discrete()],
             &[u],
             &[d],
             self.dt_s,

@@ -266,8 +266,8 @@ impl MovingHorizonEstimator {
     ) -> Result<MheEstimate, MheError> {
         let started = Instant::now();
         let n = self.model.n_zones();
-        let n_x = 2 * n + 1;
-        check_len("y", y, n_x)?;
+        let xs = self.model.states();
+        check_len("y", y, self.model.measured().len())?;
         check_len("d", d, self.model.n_d())?;
         check_finite("d", d)?;
         if let Some(&value) = y.iter().find(|v| v.is_infinite()) {
@@ -313,8 +313,8 @@ impl MovingHorizonEstimator {
             self.prev_start = sample;
             return Ok(MheEstimate {
                 sample,
-                xc: guess_new[..n].to_vec(),
-                xd: guess_new[n..].to_vec(),
+                xc: guess_new[xs.continuous()].to_vec(),
+                xd: guess_new[xs.discrete()].to_vec(),
                 params: self.p_hat.clone(),
                 status: None,
                 accepted: false,
@@ -383,8 +383,8 @@ impl MovingHorizonEstimator {
                         })
                 })
                 .collect();
-            let xc: Vec<Vec<f64>> = nodes.iter().map(|x| x[..n].to_vec()).collect();
-            let xd: Vec<Vec<f64>> = nodes.iter().map(|x| x[n..].to_vec()).collect();
+            let xc: Vec<Vec<f64>> = nodes.iter().map(|x| x[xs.continuous()].to_vec()).collect();
+            let xd: Vec<Vec<f64>> = nodes.iter().map(|x| x[xs.discrete()].to_vec()).collect();
             problem.nlp.set_guess_from_nodes(&xc, &xd);
             for (s, &v) in problem.nlp.params().to_vec().iter().zip(&self.p_hat) {
                 problem.nlp.set_value(*s, v);
@@ -466,8 +466,8 @@ impl MovingHorizonEstimator {
         self.prev_start = start_sample;
         Ok(MheEstimate {
             sample,
-            xc: x_new[..n].to_vec(),
-            xd: x_new[n..].to_vec(),
+            xc: x_new[xs.continuous()].to_vec(),
+            xd: x_new[xs.discrete()].to_vec(),
             params: self.p_hat.clone(),
             status: Some(sol.status),
             accepted,
@@ -643,14 +643,14 @@ impl MovingHorizonEstimator {
     /// x_{k} predicted from the estimate x_{k−1} with p̂ and the input u_{k−1} (the
     /// disturbances of the newest window node, i.e. those of k − 1).
     fn predict(&self, x_prev: &[f64], u: &[f64]) -> Option<Vec<f64>> {
-        let n = self.model.n_zones();
+        let xs = self.model.states();
         let d = &self.window.node(self.window.len() - 1).d;
         let traj = self
             .model
             .simulate(
                 &self.p_hat,
-                &x_prev[..n],
-                &x_prev[n..],
+                &x_prev[xs.continuous()],
+                &x_prev[xs.discrete()],
                 &[u],
                 &[d],
                 self.settings.dt_s,
@@ -662,7 +662,7 @@ impl MovingHorizonEstimator {
         let (z_lo, z_hi) = self.settings.zone_bounds_c;
         let (s_lo, s_hi) = self.settings.supply_bounds_c;
         for (i, v) in x.iter_mut().enumerate() {
-            *v = if i < n {
+            *v = if xs.t_z().contains(&i) {
                 v.clamp(z_lo, z_hi)
             } else {
                 v.clamp(s_lo, s_hi)

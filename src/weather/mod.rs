@@ -24,7 +24,7 @@ use thiserror::Error;
 
 /// Hours in the (non-leap) weather year.
 pub const HOURS_PER_YEAR: usize = 8760;
-/// Environment variable naming a directory searched for weather files before the bundled one.
+/// Site variable naming a directory searched for weather files before the bundled one.
 pub const WEATHER_DIR_ENV: &str = "LBMPC_WEATHER_DIR";
 /// File name of the Miami TMY3 file in `data/weather`.
 pub const MIAMI_TMY3_EPW: &str = "USA_FL_Miami.Intl.AP.722020_TMY3.epw";

@@ -109,7 +109,7 @@ pub fn learned_instance(horizon: usize) -> MpcInstance {
     )
 }
 
-/// Environment variable naming a directory to take the example binaries from instead.
+/// Site variable naming a directory to take the example binaries from instead.
 pub const EXAMPLES_DIR_ENV: &str = "LBMPC_EXAMPLES_DIR";
 
 /// The path of example `name`: in `$LBMPC_EXAMPLES_DIR` when set (for a target directory

@@ -4,8 +4,9 @@
 
 use lbmpc::building::Building;
 use lbmpc::excitation::Multisine;
-use lbmpc::identification::{reference_params, IdentificationPlant, LearnedPlant, Site};
+use lbmpc::identification::{reference_params, IdentificationPlant, LearnedPlant};
 use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
+use lbmpc::site::Site;
 use lbmpc::weather::{Calendar, Weather};
 
 /// 1 June 00:00 of the weather year, s.
@@ -20,7 +21,7 @@ pub fn office5_model(form: MapForm) -> LearnedModel {
 
 /// The office5 site with the embedded June weather.
 pub fn site() -> Site {
-    Site::new(&Building::office5(), Weather::embedded_june_miami())
+    Site::new(Weather::embedded_june_miami(), Building::office5()).expect("office5 is valid")
 }
 
 /// The learned model with its reference parameters as the plant, σ = 0.2 K, from June 1.

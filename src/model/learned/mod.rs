@@ -12,6 +12,7 @@
 
 mod discrete;
 mod from_building;
+mod layout;
 mod outputs;
 mod params;
 mod pattern;
@@ -19,6 +20,7 @@ mod rhs;
 mod simulate;
 
 pub use discrete::LearnedDiscrete;
+pub use layout::{Disturbances, Inputs, Measured, States};
 pub use outputs::LearnedOutputs;
 pub use params::{ParamGroup, ParamLayout};
 pub use rhs::LearnedRhs;
@@ -284,24 +286,52 @@ impl LearnedModel {
         self.spec.n_zones
     }
 
+    /// Where T_z, T_sc and T_sh sit in the node state.
+    pub fn states(&self) -> States {
+        States {
+            n: self.spec.n_zones,
+        }
+    }
+
+    /// Where T_z, T_sc and T_sh sit in the measurement.
+    pub fn measured(&self) -> Measured {
+        Measured {
+            n: self.spec.n_zones,
+        }
+    }
+
+    /// Where T_cs and T_zs sit in the input.
+    pub fn inputs(&self) -> Inputs {
+        Inputs {
+            n: self.spec.n_zones,
+        }
+    }
+
+    /// Where T_amb, η and Q_occ sit in the disturbance data.
+    pub fn disturbances(&self) -> Disturbances {
+        Disturbances {
+            n: self.spec.n_zones,
+        }
+    }
+
     /// Continuous states (T_z): n.
     pub fn n_xc(&self) -> usize {
-        self.spec.n_zones
+        self.states().continuous().len()
     }
 
     /// Discrete states (T_sc, T_sh): n + 1.
     pub fn n_xd(&self) -> usize {
-        self.spec.n_zones + 1
+        self.states().discrete().len()
     }
 
     /// Inputs (T_cs, T_zs): n + 1.
     pub fn n_u(&self) -> usize {
-        self.spec.n_zones + 1
+        self.inputs().len()
     }
 
     /// Disturbance data (T_amb, η, Q_occ): n + 2.
     pub fn n_d(&self) -> usize {
-        self.spec.n_zones + 2
+        self.disturbances().len()
     }
 
     /// Number of parameters n_p (office5: 134 bounded / zone-aware, 119 paper).
@@ -385,10 +415,13 @@ impl crate::model::HvacModel for LearnedModel {
     fn output_state(&self, o: usize) -> Option<usize> {
         let n = self.spec.n_zones;
         let out = crate::model::HvacOutputs { n };
+        let x = self.states();
         if o == crate::model::HvacOutputs::T_SC {
-            Some(n)
+            Some(x.t_sc())
         } else {
-            (0..n).find(|&i| out.t_sh(i) == o).map(|i| n + 1 + i)
+            (0..n)
+                .find(|&i| out.t_sh(i) == o)
+                .map(|i| x.t_sh().start + i)
         }
     }
 

@@ -5,9 +5,10 @@
 //! All nodes of a run are computed once into column vectors ([`Forecast`]); a sample's
 //! forecast is a window into them ([`ForecastView`]), so no sample recomputes its horizon.
 
+use crate::mpc::MpcForecast;
 use crate::schedule::ComfortBand;
 
-use super::Environment;
+use super::Site;
 
 /// Every sample node of a run, from t0_s in steps of dt_s.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,8 +31,8 @@ pub struct Forecast {
 }
 
 impl Forecast {
-    /// `n_nodes` nodes t0_s + l·dt_s of the environment's weather and schedules.
-    pub fn new(env: &Environment, t0_s: f64, dt_s: f64, n_nodes: usize) -> Self {
+    /// `n_nodes` nodes t0_s + l·dt_s of the site's weather and schedules.
+    pub fn new(env: &Site, t0_s: f64, dt_s: f64, n_nodes: usize) -> Self {
         let n = env.n_zones();
         let mut f = Self {
             t0_s,
@@ -235,5 +236,50 @@ impl<'a> ForecastView<'a> {
     /// Strict T_sc^u at all nodes 0..=N, °C.
     pub fn t_sc_upper_strict_nodes_c(&self) -> &'a [f64] {
         self.range(&self.f.t_sc_upper_strict_c)
+    }
+}
+
+impl ForecastView<'_> {
+    /// The strict comfort band (T_heat, T_cool) at every node.
+    pub fn comfort_nodes(&self) -> Vec<(f64, f64)> {
+        self.comfort_band_strict_nodes()
+            .iter()
+            .map(|b| (b.t_heat_c, b.t_cool_c))
+            .collect()
+    }
+
+    /// LBMPC's forecast: the learned model's data vector [T_amb, GHI, Q_occ] at every node.
+    pub fn learned_mpc_forecast(&self) -> MpcForecast {
+        MpcForecast {
+            disturbances: (0..self.n_nodes())
+                .map(|l| {
+                    crate::model::learned::Disturbances::pack(
+                        self.t_amb_c(l),
+                        self.ghi_w_per_m2(l),
+                        self.q_occ_w(l),
+                    )
+                })
+                .collect(),
+            comfort_c: self.comfort_nodes(),
+            t_sc_upper_c: self.t_sc_upper_strict_nodes_c().to_vec(),
+        }
+    }
+
+    /// EXMPC's forecast: the plant's data vector [T_amb, I_facade, Q_occ, Q_other = 0] at
+    /// every node (Q_other is unmeasured, so the exact-model MPC does not know it either).
+    pub fn plant_mpc_forecast(&self) -> MpcForecast {
+        MpcForecast {
+            disturbances: (0..self.n_nodes())
+                .map(|l| {
+                    let mut d = vec![self.t_amb_c(l)];
+                    d.extend_from_slice(self.facade_w_per_m2(l));
+                    d.extend_from_slice(self.q_occ_w(l));
+                    d.resize(d.len() + self.n_zones(), 0.0);
+                    d
+                })
+                .collect(),
+            comfort_c: self.comfort_nodes(),
+            t_sc_upper_c: self.t_sc_upper_strict_nodes_c().to_vec(),
+        }
     }
 }

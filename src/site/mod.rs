@@ -1,17 +1,24 @@
-//! The world every controller shares: weather, schedules and the building, turned into
-//! the plant's disturbances (T_amb, facade irradiance, Q_occ) at any time.
+//! The one site: a building in its weather and schedules, turned into the disturbances of
+//! either model at any time (docs/design.md §3, §4.5, §5) and into the forecasts the MPCs
+//! take. The experiment, the identification study and an embedding service all use it, so
+//! there is one rule for which zones see facade irradiance: a perimeter zone with a facade
+//! azimuth does; every other zone sees 0.
 
-use crate::building::Building;
+mod forecast;
+
+pub use forecast::{Forecast, ForecastView};
+
+use crate::adaptive::BmsSample;
+use crate::building::{Building, BuildingError};
+use crate::mpc::MpcForecast;
 use crate::plant::{Disturbance, PlantDisturbance, PlantParams};
 use crate::schedule::Schedule;
 use crate::weather::Weather;
 
-use super::ExperimentError;
-
-/// Weather, schedules and building of one experiment, with the plant parameters derived
-/// from the building.
+/// Weather, schedules and building, with the ground-truth plant parameters derived from
+/// the building (the experiment's plant and EXMPC use them).
 #[derive(Debug, Clone)]
-pub struct Environment {
+pub struct Site {
     weather: Weather,
     schedule: Schedule,
     building: Building,
@@ -21,9 +28,9 @@ pub struct Environment {
     has_facade: Vec<bool>,
 }
 
-impl Environment {
+impl Site {
     /// The medium-office schedules on the weather's calendar, and the plant of `building`.
-    pub fn new(weather: Weather, building: Building) -> Result<Self, ExperimentError> {
+    pub fn new(weather: Weather, building: Building) -> Result<Self, BuildingError> {
         let params = PlantParams::from_building(&building)?;
         let schedule = Schedule::medium_office(weather.calendar());
         let azimuths_deg = building
@@ -87,15 +94,52 @@ impl Environment {
     /// The learned model's disturbance vector d = [T_amb, GHI, Q_occ (n)] at `t_s`.
     pub fn learned_disturbance(&self, t_s: f64) -> Vec<f64> {
         let w = self.weather().at(t_s);
-        let mut d = vec![w.t_amb_c, w.ghi_w_per_m2];
         let mut q = vec![0.0; self.n_zones()];
         self.internal_gains_into(t_s, &mut q);
-        d.extend(q);
-        d
+        crate::model::learned::Disturbances::pack(w.t_amb_c, w.ghi_w_per_m2, &q)
+    }
+
+    /// The known forecast at `n_nodes` nodes t0_s + l·dt_s (every column both models
+    /// need); views of it give each sample's horizon.
+    pub fn forecast(&self, t0_s: f64, dt_s: f64, n_nodes: usize) -> Forecast {
+        Forecast::new(self, t0_s, dt_s, n_nodes)
+    }
+
+    /// The learned MPC's forecast of `horizon` samples of `dt_s` from `t_s`: the learned
+    /// model's disturbances, the strict comfort band and T_sc^u at nodes 0..=horizon — what
+    /// [`AdaptiveController::step`](crate::adaptive::AdaptiveController::step) takes.
+    pub fn learned_forecast(&self, t_s: f64, dt_s: f64, horizon: usize) -> MpcForecast {
+        let f = self.forecast(t_s, dt_s, horizon + 1);
+        f.view(0, horizon)
+            .expect("a forecast of horizon + 1 nodes has a view of horizon")
+            .learned_mpc_forecast()
+    }
+
+    /// EXMPC's forecast of `horizon` samples of `dt_s` from `t_s`: the plant model's
+    /// disturbances (Q_other = 0: unmeasured), the strict comfort band and T_sc^u.
+    pub fn plant_forecast(&self, t_s: f64, dt_s: f64, horizon: usize) -> MpcForecast {
+        let f = self.forecast(t_s, dt_s, horizon + 1);
+        f.view(0, horizon)
+            .expect("a forecast of horizon + 1 nodes has a view of horizon")
+            .plant_mpc_forecast()
+    }
+
+    /// A BMS sample at `t_s` from the readings (NaN where a sensor is out), with the
+    /// schedule's occupancy and comfort band in force at that time.
+    pub fn bms_sample(&self, t_s: f64, t_zone_c: &[f64], t_sc_c: f64, t_sh_c: &[f64]) -> BmsSample {
+        let band = self.schedule.comfort_band(t_s);
+        BmsSample {
+            t_s,
+            t_zone_c: t_zone_c.to_vec(),
+            t_sc_c,
+            t_sh_c: t_sh_c.to_vec(),
+            occupied: self.schedule.occupied(t_s),
+            comfort_c: (band.t_heat_c, band.t_cool_c),
+        }
     }
 }
 
-impl Disturbance for Environment {
+impl Disturbance for Site {
     fn at(&self, t_s: f64) -> PlantDisturbance {
         let n = self.n_zones();
         let mut i_facade_w_per_m2 = vec![0.0; n];
