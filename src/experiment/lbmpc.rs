@@ -6,22 +6,20 @@
 
 use super::mpc_controller::{fallback_reason, mpc_stats, InstanceRecorder};
 use super::{
-    ControllerError, ControllerSetup, Decision, ExperimentError, Forecast, ForecastView,
-    PreControl, PreControlOutcome, PreControlSpan, Progress, SampleContext, Site, SolveStats,
-    SupervisoryController,
+    run_closed_loop, ControllerError, ControllerSetup, Decision, ExperimentError, Forecast,
+    ForecastView, LoopStart, PreControl, PreControlOutcome, PreControlSpan, Progress,
+    SampleContext, Site, SolveStats, SupervisoryController,
 };
 use crate::adaptive::{
     AdaptiveController, AdaptiveSettings, BmsSample, Excitation, Identification, IterationLimits,
     OfflineStart,
 };
+use crate::controller::PaperRbcConfig;
 use crate::excitation::MultisineSettings;
-use crate::identification::{
-    run_identification_with, IdentificationConfig, IdentificationError, IdentificationPlant,
-    Identifier, StateSample,
-};
+use crate::identification::{IdentificationConfig, IdentificationScorer, ScoredSample};
 use crate::mhe::{DefenceCounts, MheEstimate, MheSettings};
-use crate::model::{LearnedModel, MapForm};
-use crate::mpc::{ModelKind, MpcForecast, MpcInput, MpcSettings};
+use crate::model::MapForm;
+use crate::mpc::{ModelKind, MpcInput, MpcSettings};
 use crate::plant::{PlantMeasurement, Simulator};
 
 /// The BMS sample of a measurement, with the occupancy and comfort band in force at node 0.
@@ -37,98 +35,111 @@ pub fn bms_sample(m: &PlantMeasurement, view: &ForecastView<'_>) -> BmsSample {
     }
 }
 
-/// The plant of the experiment seen as the identification loop's plant.
-struct ExperimentPlant<'a> {
-    sim: &'a mut Simulator,
-    env: &'a Site,
-}
-
-impl IdentificationPlant for ExperimentPlant<'_> {
-    fn n_zones(&self) -> usize {
-        self.env.n_zones()
-    }
-    fn time_s(&self) -> f64 {
-        self.sim.time_s()
-    }
-    fn model_disturbance(&self, t_s: f64) -> Vec<f64> {
-        self.env.learned_disturbance(t_s)
-    }
-    fn measure(&mut self) -> Result<StateSample, IdentificationError> {
-        let m = self.sim.measure(self.env)?;
-        let (measured, exact) = crate::identification::states_of(&m);
-        Ok(StateSample {
-            t_s: m.t_s,
-            measured,
-            exact,
-        })
-    }
-    fn advance(&mut self, u: &[f64]) -> Result<StateSample, IdentificationError> {
-        let m = self.sim.advance(u, self.env)?;
-        let (measured, exact) = crate::identification::states_of(&m);
-        Ok(StateSample {
-            t_s: m.t_s,
-            measured,
-            exact,
-        })
+/// An MHE solve's figures for the per-sample statistics.
+fn mhe_stats(est: &MheEstimate) -> SolveStats {
+    SolveStats {
+        wall_ms: est.wall_time.as_secs_f64() * 1e3,
+        iterations: est.iterations,
+        status: est
+            .status
+            .map_or_else(|| "none".to_string(), |s| format!("{s:?}")),
+        warm: est.warm,
     }
 }
 
-/// The adaptive controller in its identification samples, as the identification loop's
-/// identifier: the loop's measurement and disturbance become a BMS sample and node 0 of a
-/// forecast, with the schedule's occupancy and band at that sample.
+/// The adaptive controller in its identification samples, as a supervisory controller in
+/// the experiment's closed loop (the same loop every controller runs in): it gets the BMS
+/// sample and node 0 of the forecast, applies the excitation, and scores the
+/// identification as it goes.
 struct IdentifyingController<'a> {
     ctl: &'a mut AdaptiveController,
-    schedule: Forecast,
-    k: usize,
+    scorer: IdentificationScorer,
 }
 
-impl Identifier for IdentifyingController<'_> {
-    fn model(&self) -> &LearnedModel {
-        self.ctl.model()
+impl SupervisoryController for IdentifyingController<'_> {
+    fn name(&self) -> &str {
+        "mhe-identification"
     }
-    fn dt_s(&self) -> f64 {
-        self.ctl.settings().mhe.dt_s
-    }
-    fn params(&self) -> &[f64] {
-        self.ctl.params()
-    }
-    fn identify(
-        &mut self,
-        t_s: f64,
-        y: &[f64],
-        d: &[f64],
-    ) -> Result<(MheEstimate, Vec<f64>), IdentificationError> {
-        let (t_zone_c, t_sc_c, t_sh_c) = self.ctl.model().measured().split(y);
-        let view = self
-            .schedule
-            .view(self.k, 0)
-            .ok_or(IdentificationError::Shape {
-                what: "identification schedule",
-                got: self.schedule.len(),
-                want: self.k + 1,
-            })?;
-        let band = view.comfort_band(0);
-        let sample = BmsSample {
-            t_s,
-            t_zone_c: t_zone_c.to_vec(),
-            t_sc_c,
-            t_sh_c: t_sh_c.to_vec(),
-            occupied: view.occupied(0),
-            comfort_c: (band.t_heat_c, band.t_cool_c),
-        };
-        let strict = view.comfort_band_strict(0);
-        let forecast = MpcForecast {
-            disturbances: vec![d.to_vec()],
-            comfort_c: vec![(strict.t_heat_c, strict.t_cool_c)],
-            t_sc_upper_c: vec![view.t_sc_upper_strict_c(0)],
-        };
+
+    fn decide(&mut self, ctx: &SampleContext<'_>) -> Result<Decision, ControllerError> {
+        let sample = bms_sample(ctx.measurement, &ctx.forecast);
+        let forecast = ctx.forecast.learned_mpc_forecast();
         let step = self
             .ctl
             .step(&sample, &forecast)
-            .map_err(|e| IdentificationError::Identifier(Box::new(e)))?;
-        self.k += 1;
-        Ok((step.estimate, step.u))
+            .map_err(|e| ControllerError::Other(Box::new(e)))?;
+        let (measured, exact) = crate::identification::states_of(ctx.measurement);
+        self.scorer.push(ScoredSample {
+            t_s: ctx.t_s,
+            measured: &measured,
+            exact: &exact,
+            estimate: &step.estimate,
+            input: &step.u,
+            disturbance: &forecast.disturbances[0],
+        });
+        Ok(Decision {
+            mhe: Some(mhe_stats(&step.estimate)),
+            ..Decision::input(step.u)
+        })
     }
+}
+
+/// The multisine alone, open loop: the identification phase without its estimates.
+struct Excite(crate::excitation::Multisine);
+
+impl SupervisoryController for Excite {
+    fn name(&self) -> &str {
+        "identification (plant only)"
+    }
+
+    fn decide(&mut self, ctx: &SampleContext<'_>) -> Result<Decision, ControllerError> {
+        Ok(Decision::input(self.0.input(ctx.t_s)))
+    }
+}
+
+/// Runs `controller` over the span in the experiment's closed loop, from a fresh
+/// measurement, and measures again at its end: the control period starts from that
+/// second measurement (its noise draw is part of every run's seeded stream). Returns it
+/// with the last input applied.
+fn run_phase(
+    sim: &mut Simulator,
+    env: &Site,
+    span: &PreControlSpan,
+    controller: &mut dyn SupervisoryController,
+    progress: &mut dyn Progress,
+) -> Result<(PlantMeasurement, Vec<f64>), ExperimentError> {
+    let sim_err = |context: &str| {
+        let context = context.to_string();
+        move |source| ExperimentError::Simulator { context, source }
+    };
+    let measurement = sim
+        .measure(env)
+        .map_err(sim_err("start of identification"))?;
+    let forecast = Forecast::new(env, span.t_start_s, span.dt_s, span.n_samples + 1);
+    progress.start(
+        controller.name(),
+        span.n_samples as u64,
+        span.samples_per_day as u64,
+    );
+    let end = run_closed_loop(
+        sim,
+        env,
+        &forecast,
+        controller,
+        LoopStart {
+            measurement,
+            u_prev: PaperRbcConfig::default().rest_input(env.n_zones()),
+        },
+        span.n_samples,
+        &mut |_| {
+            progress.advance(1);
+            Ok(())
+        },
+    );
+    progress.finish(end.is_ok());
+    let u_last = end?.u_prev;
+    let last = sim.measure(env).map_err(sim_err("end of identification"))?;
+    Ok((last, u_last))
 }
 
 /// The identification phase: the adaptive controller from random parameters (or an
@@ -195,30 +206,9 @@ fn drive_excitation(
     let multisine =
         crate::excitation::Multisine::with_settings(env.n_zones(), span.seed, ms.clone())
             .map_err(pre_err)?;
-    let sim_err = |context: &str| {
-        let context = context.to_string();
-        move |source| ExperimentError::Simulator { context, source }
-    };
-    progress.start(
-        "identification (plant only)",
-        span.n_samples as u64,
-        span.samples_per_day as u64,
-    );
-    let drive = (|| {
-        sim.measure(env).map_err(sim_err("identification start"))?;
-        let mut u_last = None;
-        for _ in 0..span.n_samples {
-            let u = multisine.input(sim.time_s());
-            sim.advance(&u, env).map_err(sim_err("identification"))?;
-            u_last = Some(u);
-            progress.advance(1);
-        }
-        u_last.ok_or_else(|| pre_err("no identification sample was run"))
-    })();
-    progress.finish(drive.is_ok());
-    let u_last = drive?;
+    let (last_measurement, u_last) = run_phase(sim, env, span, &mut Excite(multisine), progress)?;
     Ok(PreControlOutcome {
-        last_measurement: sim.measure(env).map_err(sim_err("end of identification"))?,
+        last_measurement,
         u_last,
         identification: None,
         handoff: None,
@@ -265,33 +255,13 @@ impl PreControl for MheIdentification {
             record_samples: true,
             ..IdentificationConfig::default()
         };
-        progress.start(
-            self.name(),
-            span.n_samples as u64,
-            span.samples_per_day as u64,
-        );
-        let run = run_identification_with(
-            &mut ExperimentPlant { sim, env },
-            &mut IdentifyingController {
-                ctl: &mut ctl,
-                schedule: Forecast::new(env, span.t_start_s, span.dt_s, span.n_samples + 1),
-                k: 0,
-            },
-            &config,
-            &mut |_| progress.advance(1),
-        );
-        progress.finish(run.is_ok());
-        let run = run.map_err(pre_err)?;
-        let last_measurement = sim
-            .measure(env)
-            .map_err(|source| ExperimentError::Simulator {
-                context: "end of identification".into(),
-                source,
-            })?;
-        let u_last = ctl
-            .last_input()
-            .ok_or_else(|| pre_err("no identification sample was run"))?
-            .to_vec();
+        let scorer = IdentificationScorer::new(ctl.model(), span.dt_s, &config).map_err(pre_err)?;
+        let mut identifying = IdentifyingController {
+            ctl: &mut ctl,
+            scorer,
+        };
+        let (last_measurement, u_last) = run_phase(sim, env, span, &mut identifying, progress)?;
+        let run = identifying.scorer.finish(ctl.params().to_vec());
         Ok(PreControlOutcome {
             last_measurement,
             u_last,
@@ -410,14 +380,7 @@ impl SupervisoryController for LbmpcController {
         let est = &step.estimate;
         Ok(Decision {
             mpc: step.mpc.as_ref().map(mpc_stats),
-            mhe: Some(SolveStats {
-                wall_ms: est.wall_time.as_secs_f64() * 1e3,
-                iterations: est.iterations,
-                status: est
-                    .status
-                    .map_or_else(|| "none".to_string(), |s| format!("{s:?}")),
-                warm: est.warm,
-            }),
+            mhe: Some(mhe_stats(est)),
             fallback: step.mpc.as_ref().and_then(fallback_reason),
             u: step.u,
         })

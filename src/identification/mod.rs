@@ -11,8 +11,7 @@ pub mod history;
 mod metrics;
 mod plant;
 mod reference;
-
-use std::collections::VecDeque;
+mod scorer;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -29,12 +28,13 @@ pub use metrics::{
 pub(crate) use plant::states_of;
 pub use plant::{BuildingPlant, IdentificationPlant, LearnedPlant, StateSample};
 pub use reference::reference_params;
+pub use scorer::{IdentificationScorer, ScoredSample};
 
 use crate::building::BuildingError;
 use crate::excitation::Multisine;
-use crate::mhe::{MheError, MheEstimate, MovingHorizonEstimator};
+use crate::mhe::{MheError, MovingHorizonEstimator};
 use crate::model::learned::SimulationError;
-use crate::model::{LearnedModel, MapForm};
+use crate::model::MapForm;
 use crate::plant::SimError;
 
 /// Errors that stop an identification run.
@@ -65,9 +65,6 @@ pub enum IdentificationError {
     /// The historical log of an offline start is unusable.
     #[error(transparent)]
     History(#[from] HistoryError),
-    /// The identifier (e.g. the adaptive controller) failed.
-    #[error("identifier: {0}")]
-    Identifier(Box<dyn std::error::Error + Send + Sync>),
     /// A configuration value is unusable.
     #[error("identification config `{field}` = {value}: {reason}")]
     Config {
@@ -216,87 +213,14 @@ pub fn warm_up(
     Ok(())
 }
 
-/// What the loop keeps about a recent sample until its prediction can be scored.
-struct Pending {
-    estimate: Vec<f64>,
-    params: Vec<f64>,
-    input: Vec<f64>,
-    dist: Vec<f64>,
-}
-
-/// What an identification run drives each sample: an estimator and the input it applies
-/// until the next sample (the standalone study's MHE under a multisine, or the adaptive
-/// controller in its identification phase).
-pub trait Identifier {
-    /// The model whose predictions are scored.
-    fn model(&self) -> &LearnedModel;
-    /// Sample time, s.
-    fn dt_s(&self) -> f64;
-    /// The current parameter estimate.
-    fn params(&self) -> &[f64];
-    /// The sample at `t_s`: estimates from `y` = [T_z (n), T_sc, T_sh (n)] (NaN where
-    /// missing) and `d` = [T_amb, GHI, Q_occ (n)]; returns the estimate and the input.
-    fn identify(
-        &mut self,
-        t_s: f64,
-        y: &[f64],
-        d: &[f64],
-    ) -> Result<(MheEstimate, Vec<f64>), IdentificationError>;
-}
-
-/// The standalone study's identifier: the MHE, with the multisine as the input.
-struct ExcitedMhe<'a> {
-    mhe: &'a mut MovingHorizonEstimator,
-    excitation: &'a Multisine,
-    u_prev: Option<Vec<f64>>,
-}
-
-impl Identifier for ExcitedMhe<'_> {
-    fn model(&self) -> &LearnedModel {
-        self.mhe.model()
-    }
-    fn dt_s(&self) -> f64 {
-        self.mhe.settings().dt_s
-    }
-    fn params(&self) -> &[f64] {
-        self.mhe.params()
-    }
-    fn identify(
-        &mut self,
-        t_s: f64,
-        y: &[f64],
-        d: &[f64],
-    ) -> Result<(MheEstimate, Vec<f64>), IdentificationError> {
-        let est = self.mhe.step(y, d, self.u_prev.as_deref())?;
-        let u = self.excitation.input(t_s);
-        self.u_prev = Some(u.clone());
-        Ok((est, u))
-    }
-}
-
-/// Runs the MHE on `plant` under `excitation` for `config.samples` samples.
+/// Runs the MHE on `plant` under `excitation` for `config.samples` samples and scores it
+/// (the standalone study; the experiment runs its identification in its closed loop and
+/// feeds the same [`IdentificationScorer`]).
 pub fn run_identification(
     plant: &mut dyn IdentificationPlant,
     excitation: &Multisine,
     mhe: &mut MovingHorizonEstimator,
     config: &IdentificationConfig,
-) -> Result<IdentificationRun, IdentificationError> {
-    let mut identifier = ExcitedMhe {
-        mhe,
-        excitation,
-        u_prev: None,
-    };
-    run_identification_with(plant, &mut identifier, config, &mut |_| {})
-}
-
-/// Runs `identifier` on `plant` for `config.samples` samples and scores it, calling
-/// `on_sample(k)` after sample `k` is done (progress of a long run; it cannot change the
-/// result).
-pub fn run_identification_with(
-    plant: &mut dyn IdentificationPlant,
-    identifier: &mut dyn Identifier,
-    config: &IdentificationConfig,
-    on_sample: &mut dyn FnMut(usize),
 ) -> Result<IdentificationRun, IdentificationError> {
     if !(0.0..=1.0).contains(&config.missing_fraction) {
         return Err(IdentificationError::Config {
@@ -305,25 +229,11 @@ pub fn run_identification_with(
             reason: "must lie in [0, 1]",
         });
     }
-    if config.prediction_horizon == 0 {
-        return Err(IdentificationError::Config {
-            field: "prediction_horizon",
-            value: 0.0,
-            reason: "must be at least 1",
-        });
-    }
-    let n = plant.n_zones();
-    let dt_s = identifier.dt_s();
-    let h = config.prediction_horizon;
-    let model = identifier.model().clone();
+    let mut scorer = IdentificationScorer::new(mhe.model(), mhe.settings().dt_s, config)?;
     let mut mask_rng = ChaCha8Rng::seed_from_u64(config.missing_seed);
-    let mut pending: VecDeque<Pending> = VecDeque::with_capacity(h + 1);
-    let mut exact_hist: VecDeque<Vec<f64>> = VecDeque::with_capacity(h + 1);
-    let mut predictions = Vec::new();
-    let mut records = Vec::new();
-    let mut solves = Vec::new();
     let mut sample = plant.measure()?;
-    for k in 0..config.samples {
+    let mut u_prev: Option<Vec<f64>> = None;
+    for _ in 0..config.samples {
         let t_s = plant.time_s();
         let d = plant.model_disturbance(t_s);
         let mut y = sample.measured.clone();
@@ -334,91 +244,18 @@ pub fn run_identification_with(
                 }
             }
         }
-        let (est, u) = identifier.identify(t_s, &y, &d)?;
-        if est.status.is_some() {
-            solves.push((
-                est.wall_time.as_secs_f64() * 1e3,
-                est.iterations,
-                est.accepted,
-            ));
-        }
-        if config.record_samples {
-            records.push(SampleRecord {
-                k,
-                t_s,
-                measured: y,
-                exact: sample.exact.clone(),
-                estimate: est.state(),
-                input: u.clone(),
-                iterations: est.iterations,
-                wall_ms: est.wall_time.as_secs_f64() * 1e3,
-                status: est.status.map(|s| s.to_string()).unwrap_or_default(),
-                accepted: est.accepted,
-            });
-        }
-        // Score the prediction from k − H: its truths k − H + 1..k are now known.
-        exact_hist.push_back(sample.exact.clone());
-        if exact_hist.len() > h {
-            exact_hist.pop_front();
-        }
-        if pending.len() == h {
-            let first = pending.pop_front().expect("non-empty");
-            let inputs: Vec<Vec<f64>> = std::iter::once(first.input.clone())
-                .chain(pending.iter().map(|p| p.input.clone()))
-                .collect();
-            let dists: Vec<Vec<f64>> = std::iter::once(first.dist.clone())
-                .chain(pending.iter().map(|p| p.dist.clone()))
-                .collect();
-            let exact: Vec<Vec<f64>> = exact_hist.iter().cloned().collect();
-            predictions.push(prediction_record(
-                &model,
-                k - h,
-                &first.params,
-                &first.estimate,
-                &inputs,
-                &dists,
-                &exact,
-                dt_s,
-            ));
-        }
-        pending.push_back(Pending {
-            estimate: est.state(),
-            params: est.params.clone(),
-            input: u.clone(),
-            dist: d,
+        let est = mhe.step(&y, &d, u_prev.as_deref())?;
+        let u = excitation.input(t_s);
+        scorer.push(ScoredSample {
+            t_s,
+            measured: &y,
+            exact: &sample.exact,
+            estimate: &est,
+            input: &u,
+            disturbance: &d,
         });
         sample = plant.advance(&u)?;
-        on_sample(k);
+        u_prev = Some(u);
     }
-    let rmse: Vec<f64> = predictions.iter().map(|r| r.rmse_zones_t_sc_k).collect();
-    let conv = convergence_step(
-        &rmse,
-        config.convergence_threshold_k,
-        config.convergence_window,
-    );
-    let from = conv.unwrap_or_else(|| predictions.len().saturating_sub(config.convergence_window));
-    let (prediction_rmse_k, residuals) = residual_stats(&predictions, from, n, h);
-    let report = IdentificationReport {
-        form: model.spec().form,
-        samples: config.samples,
-        prediction_horizon: h,
-        convergence_threshold_k: config.convergence_threshold_k,
-        convergence_window: config.convergence_window,
-        convergence_step: conv,
-        prediction_rmse_k,
-        residuals,
-        rmse_by_start: predictions
-            .iter()
-            .map(|r| StartRmse {
-                start: r.start,
-                zones_t_sc: r.rmse_zones_t_sc_k,
-                zones: r.rmse_zones_k,
-                t_sc: r.rmse_t_sc_k,
-                t_sh: r.rmse_t_sh_k,
-            })
-            .collect(),
-        mhe: solve_stats(&solves),
-        final_params: identifier.params().to_vec(),
-    };
-    Ok(IdentificationRun { report, records })
+    Ok(scorer.finish(mhe.params().to_vec()))
 }
