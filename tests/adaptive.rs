@@ -196,3 +196,50 @@ fn bad_input_to_the_controller_is_a_clear_error() {
     );
     assert!(e.to_string().contains("do not overlap"), "{e}");
 }
+
+/// The RBC's reheat switches are part of the saved state: a zone that engaged its reheat
+/// one sample before a save is still within its 10-minute dwell after the restore, so it
+/// stays engaged although it is now above the band, as in the uninterrupted controller.
+#[test]
+fn a_restored_controller_keeps_the_rbc_dwell() {
+    let building = Building::office5();
+    let settings = AdaptiveSettings {
+        mhe: MheSettings::default().horizon(4),
+        identification: Identification {
+            samples: 4,
+            excitation: Excitation::Rbc,
+        },
+        ..AdaptiveSettings::default()
+    };
+    let mut ctl = AdaptiveController::new(&building, settings, 3).unwrap();
+    let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 9.0 * 3600.0;
+    let forecast = lbmpc::mpc::MpcForecast {
+        disturbances: vec![vec![30.0, 600.0, 5200.0, 3300.0, 5200.0, 3300.0, 24800.0]; 49],
+        comfort_c: vec![(21.0, 24.0); 49],
+        t_sc_upper_c: vec![20.0; 49],
+    };
+    let sample = |k: usize, t_zone0_c: f64| BmsSample {
+        t_s: t0 + 300.0 * k as f64,
+        t_zone_c: vec![t_zone0_c, 22.5, 22.5, 22.5, 22.5],
+        t_sc_c: 13.0,
+        t_sh_c: vec![13.0; 5],
+        occupied: true,
+        comfort_c: (21.0, 24.0),
+    };
+    // Sample 0: zone 0 is cold, its reheat engages (T_zs,0 above the closed 12 °C).
+    let u0 = ctl.step(&sample(0, 20.0), &forecast).unwrap().u;
+    assert!(u0[1] > 12.0, "engaged: {u0:?}");
+    let json = serde_json::to_string(&ctl.state()).unwrap();
+    let mut restored =
+        AdaptiveController::from_state(serde_json::from_str(&json).unwrap()).unwrap();
+    // Sample 1, 5 min later: zone 0 is above the band, but the dwell holds the reheat on.
+    let a = ctl.step(&sample(1, 24.5), &forecast).unwrap().u;
+    let b = restored.step(&sample(1, 24.5), &forecast).unwrap().u;
+    assert_eq!(a, b);
+    assert!(a[1] > 12.0, "still engaged within the dwell: {a:?}");
+    // Sample 2, 10 min after the switch: both disengage.
+    let a = ctl.step(&sample(2, 24.5), &forecast).unwrap().u;
+    let b = restored.step(&sample(2, 24.5), &forecast).unwrap().u;
+    assert_eq!(a, b);
+    assert_eq!(a[1], 12.0, "disengaged after the dwell: {a:?}");
+}

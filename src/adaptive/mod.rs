@@ -447,12 +447,21 @@ impl AdaptiveController {
             mpc: self.mpc.snapshot(),
             samples: self.samples,
             u_prev: self.u_prev.clone(),
+            rbc: self.rbc.clone(),
         }
     }
 
     /// A controller that continues from `state` exactly as the one that saved it.
     pub fn from_state(state: AdaptiveState) -> Result<Self, AdaptiveError> {
         let model = LearnedModel::new(state.spec)?;
+        let rbc_zones = crate::controller::RuleBasedController::n_zones(&state.rbc);
+        if rbc_zones != model.n_zones() {
+            return Err(AdaptiveError::Shape {
+                what: "rbc",
+                got: rbc_zones,
+                want: model.n_zones(),
+            });
+        }
         let mhe =
             MovingHorizonEstimator::restore(model.clone(), state.settings.mhe.clone(), state.mhe)?;
         let mut ctl = Self::assemble(
@@ -465,6 +474,7 @@ impl AdaptiveController {
             state.u_prev,
         )?;
         ctl.mpc.restore(state.mpc);
+        ctl.rbc = state.rbc;
         Ok(ctl)
     }
 }

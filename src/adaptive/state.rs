@@ -12,8 +12,8 @@ use crate::mpc::MpcSnapshot;
 use super::{AdaptiveController, AdaptiveError, AdaptiveSettings, InputRange};
 
 /// Version tag of the saved state (2: the identification's excitation, seed and trust
-/// region joined the state).
-pub const ADAPTIVE_STATE_SCHEMA: &str = "lbmpc.adaptive-state/2";
+/// region joined the state; 3: the RBC's reheat switches and dwell timers).
+pub const ADAPTIVE_STATE_SCHEMA: &str = "lbmpc.adaptive-state/3";
 
 /// The saved state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -38,6 +38,9 @@ pub struct AdaptiveState {
     pub samples: usize,
     /// The input applied over the last sample.
     pub u_prev: Option<Vec<f64>>,
+    /// The RBC (identification excitation and MPC fallback) with its reheat switches, so
+    /// a restored controller keeps their dwell.
+    pub rbc: crate::controller::Rbc,
 }
 
 fn state_error(path: &Path) -> impl Fn(String) -> AdaptiveError + '_ {

@@ -79,8 +79,10 @@ pub enum RbcKind {
     Reset,
 }
 
-/// Either baseline, behind one type so a run can hold and clone it.
-#[derive(Debug, Clone, PartialEq)]
+/// Either baseline, behind one type so a run can hold, clone and save it (its state: the
+/// reheat switches with their dwell timers and bands).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Rbc {
     /// The paper's rule.
     Paper(PaperRbc),

@@ -11,11 +11,13 @@ use serde::{Deserialize, Serialize};
 
 use super::{check_observation, RbcError, RbcObservation, RuleBasedController};
 
-/// On/off state of one zone's reheat loop with its dwell timer and last comfort band.
-#[derive(Debug, Clone, PartialEq)]
+/// On/off state of one zone's reheat loop with its dwell timer and last comfort band
+/// (serialisable: a restored controller keeps its dwell, docs/design.md §10.4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct ReheatSwitch {
     engaged: bool,
-    last_switch_s: f64,
+    /// Time of the last switch that started a dwell; `None` before any.
+    last_switch_s: Option<f64>,
     band: Option<(f64, f64)>,
 }
 
@@ -23,7 +25,7 @@ impl ReheatSwitch {
     fn new() -> Self {
         Self {
             engaged: false,
-            last_switch_s: f64::NEG_INFINITY,
+            last_switch_s: None,
             band: None,
         }
     }
@@ -41,18 +43,19 @@ impl ReheatSwitch {
     ) {
         if self.band.is_some_and(|b| b != band) {
             self.engaged = false;
-            self.last_switch_s = f64::NEG_INFINITY;
+            self.last_switch_s = None;
         }
         self.band = Some(band);
-        if t_zone_c.is_nan() || t_s - self.last_switch_s < dwell_s {
+        let dwelling = self.last_switch_s.is_some_and(|t0| t_s - t0 < dwell_s);
+        if t_zone_c.is_nan() || dwelling {
             return;
         }
         if !self.engaged && t_zone_c < engage_below_c {
             self.engaged = true;
-            self.last_switch_s = t_s;
+            self.last_switch_s = Some(t_s);
         } else if self.engaged && t_zone_c >= disengage_at_c {
             self.engaged = false;
-            self.last_switch_s = t_s;
+            self.last_switch_s = Some(t_s);
         }
     }
 }
@@ -94,7 +97,7 @@ impl PaperRbcConfig {
 
 /// The paper's deadband rule: reheat engages below T_heat, tracks T_cool, disengages at
 /// T_cool; fixed cooling supply setpoint with night setback. Wasteful by design.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PaperRbc {
     cfg: PaperRbcConfig,
     zones: Vec<ReheatSwitch>,
@@ -214,7 +217,7 @@ impl Default for ResetRbcConfig {
 /// sample, which keeps noise (σ_v = 0.2 K) from jittering the coil. Entering occupied
 /// hours, T_cs goes straight to the target (no ramp down from the 18 °C setback); with
 /// every zone measurement missing it is held (16 °C if there is nothing to hold).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ResetRbc {
     cfg: ResetRbcConfig,
     zones: Vec<ReheatSwitch>,
