@@ -254,7 +254,7 @@ fn bench_instances(
             }
             if let Some(w) = &inst.warm_start {
                 mpc.reset();
-                mpc.set_warm_start(Some(w.into()));
+                mpc.set_warm_start(Some(w.clone()));
                 warm.push(Sample::of_mpc(&mpc.step(&inst.mpc_input())?));
             }
         }

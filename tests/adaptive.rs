@@ -195,3 +195,21 @@ fn bad_input_to_the_controller_is_a_clear_error() {
     );
     assert!(e.to_string().contains("do not overlap"), "{e}");
 }
+
+#[test]
+fn a_warm_start_saved_in_the_old_shape_still_reads_and_writes_the_same() {
+    // The JSON a saved MPC state held before `nlp::WarmStart` itself became serialisable
+    // (it was copied into a look-alike struct): same keys, same order.
+    let old = r#"{"warm":{"x":[1.0,2.5],"lambda":[-0.5],"z_lower":[0.0,0.25],"z_upper":[0.125,0.0]},"unshifted":true,"plan":[[13.0,20.0]],"plan_age":2}"#;
+    let snapshot: lbmpc::mpc::MpcSnapshot = serde_json::from_str(old).unwrap();
+    assert_eq!(
+        snapshot.warm,
+        Some(lbmpc::nlp::WarmStart {
+            x: vec![1.0, 2.5],
+            lambda: vec![-0.5],
+            z_lower: vec![0.0, 0.25],
+            z_upper: vec![0.125, 0.0],
+        })
+    );
+    assert_eq!(serde_json::to_string(&snapshot).unwrap(), old);
+}

@@ -8,7 +8,7 @@ use std::rc::Rc;
 use lbmpc::controller::RbcKind;
 use lbmpc::experiment::{
     run_experiment, ControllerError, ControllerRegistry, ControllerSetup, Decision,
-    ExperimentConfig, ExperimentHooks, RbcController, SampleContext, SolveStats,
+    ExperimentConfig, ExperimentHooks, RbcController, SampleContext, SolveReport,
     SupervisoryController, SUMMARY_FILE,
 };
 use serde_json::Value;
@@ -242,7 +242,7 @@ impl SupervisoryController for FakeMpc {
             return Err(ControllerError::Other("solver exploded".into()));
         }
         let mut d = self.rbc.decide(ctx)?;
-        let stats = |wall_ms: f64, iterations: usize| SolveStats {
+        let stats = |wall_ms: f64, iterations: usize| SolveReport {
             wall_ms,
             iterations,
             status: "Solve_Succeeded".into(),

@@ -6,8 +6,8 @@ mod mhe_support;
 use lbmpc::building::Building;
 use lbmpc::excitation::Multisine;
 use lbmpc::identification::{
-    convergence_step, reference_params, residual_stats, run_identification, solve_stats, warm_up,
-    BuildingPlant, IdentificationConfig, PredictionRecord,
+    convergence_step, mhe_solve_spread, reference_params, residual_stats, run_identification,
+    warm_up, BuildingPlant, IdentificationConfig, PredictionRecord,
 };
 use lbmpc::mhe::{MheSettings, MovingHorizonEstimator};
 use lbmpc::model::MapForm;
@@ -24,9 +24,9 @@ fn convergence_step_is_the_first_start_of_a_long_enough_run_below_threshold() {
 }
 
 #[test]
-fn solve_stats_use_nearest_rank_percentiles() {
+fn mhe_solve_spread_uses_nearest_rank_percentiles() {
     let solves: Vec<(f64, usize, bool)> = (1..=20).map(|i| (i as f64, i, i != 7)).collect();
-    let s = solve_stats(&solves);
+    let s = mhe_solve_spread(&solves);
     assert_eq!((s.solves, s.failures), (20, 1));
     assert_eq!((s.median_ms, s.p95_ms, s.max_ms), (10.0, 19.0, 20.0));
     assert_eq!((s.iterations_median, s.iterations_max), (10.0, 20));

@@ -10,7 +10,7 @@ use lbmpc::building::Building;
 use lbmpc::controller::RbcKind;
 use lbmpc::experiment::{
     learned_forecast, run_experiment, ControllerError, ControllerRegistry, ControllerSetup,
-    Decision, ExperimentConfig, ExperimentHooks, RbcController, SampleContext, SolveStats,
+    Decision, ExperimentConfig, ExperimentHooks, RbcController, SampleContext, SolveReport,
     SupervisoryController,
 };
 use lbmpc::identification::reference_params;
@@ -83,7 +83,7 @@ impl SupervisoryController for ReferenceLbmpc {
                 inst.write(dir.join("lbmpc.json")).unwrap();
             }
         }
-        let stats = SolveStats {
+        let stats = SolveReport {
             wall_ms: step.wall_time.as_secs_f64() * 1e3,
             iterations: step.iterations,
             status: format!("{:?}", step.status),

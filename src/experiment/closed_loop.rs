@@ -6,8 +6,8 @@ use std::time::Instant;
 use crate::plant::{PlantMeasurement, Simulator};
 
 use super::{
-    Decision, Environment, ExperimentError, FaultInjector, Forecast, SampleContext, SampleRecord,
-    SolverFaults, SupervisoryController,
+    Decision, Environment, ExperimentError, FaultInjector, Forecast, SampleContext, SolverFaults,
+    SupervisoryController, TrajectoryRow,
 };
 
 /// Where a loop starts: the measurement at its first sample and the input applied before.
@@ -23,7 +23,7 @@ pub struct LoopStart {
 #[derive(Debug, Clone, Copy)]
 pub struct Step<'a> {
     /// The row: state at t_k, input, energy over the sample.
-    pub record: SampleRecord<'a>,
+    pub record: TrajectoryRow<'a>,
     /// The controller's full decision (solver figures, fallback).
     pub decision: &'a Decision,
     /// The measurement at t_k + Δt.
@@ -139,7 +139,7 @@ pub fn run_closed_loop_with_faults(
                 source,
             })?;
         on_step(&Step {
-            record: SampleRecord {
+            record: TrajectoryRow {
                 t_s,
                 forecast: view,
                 measurement: &measurement,

@@ -29,9 +29,10 @@ pub struct SampleContext<'a> {
     pub solver_faults: super::SolverFaults,
 }
 
-/// Figures of one optimisation (MPC or MHE) for the per-sample statistics.
+/// What a controller reports of one optimisation (MPC or MHE) behind a decision, for the
+/// per-sample statistics; Ipopt's own per-solve figures are [`crate::nlp::SolveStats`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SolveStats {
+pub struct SolveReport {
     /// Wall time of the step (set-up, solve, extraction), ms.
     pub wall_ms: f64,
     /// Ipopt iterations.
@@ -48,9 +49,9 @@ pub struct Decision {
     /// Input u_k = [T_cs, T_zs,1..n], °C, held over [t_k, t_k + Δt).
     pub u: Vec<f64>,
     /// MPC solve of this sample, for optimising controllers.
-    pub mpc: Option<SolveStats>,
+    pub mpc: Option<SolveReport>,
     /// MHE solve of this sample, for estimating controllers.
-    pub mhe: Option<SolveStats>,
+    pub mhe: Option<SolveReport>,
     /// Why a fallback input was applied, if one was.
     pub fallback: Option<String>,
 }

@@ -8,7 +8,7 @@ use super::mpc_controller::{comfort_nodes, fallback_reason, mpc_stats, InstanceR
 use super::{
     ControllerError, ControllerSetup, Decision, Environment, ExperimentError, Forecast,
     ForecastView, PreControl, PreControlOutcome, PreControlSpan, Progress, SampleContext,
-    SolveStats, SupervisoryController,
+    SolveReport, SupervisoryController,
 };
 use crate::adaptive::{
     AdaptiveController, AdaptiveSettings, BmsSample, Excitation, Identification, IterationLimits,
@@ -425,7 +425,7 @@ impl SupervisoryController for LbmpcController {
         let est = &step.estimate;
         Ok(Decision {
             mpc: step.mpc.as_ref().map(mpc_stats),
-            mhe: Some(SolveStats {
+            mhe: Some(SolveReport {
                 wall_ms: est.wall_time.as_secs_f64() * 1e3,
                 iterations: est.iterations,
                 status: est

@@ -23,7 +23,7 @@ mod trajectory;
 pub use closed_loop::{run_closed_loop, run_closed_loop_with_faults, LoopStart, Step};
 pub use config::{BuildingSource, ExperimentConfig, InstanceDump, MonthDay, WeatherSource};
 pub use controller::{
-    ControllerError, Decision, RbcController, SampleContext, SolveStats, SupervisoryController,
+    ControllerError, Decision, RbcController, SampleContext, SolveReport, SupervisoryController,
 };
 pub use environment::Environment;
 pub use error::ExperimentError;
@@ -45,5 +45,5 @@ pub use summary::{
     BASELINE,
 };
 pub use trajectory::{
-    format_time, write_identification_csv, SampleRecord, TrajectoryWriter, IDENTIFICATION_CSV,
+    format_time, write_identification_csv, TrajectoryRow, TrajectoryWriter, IDENTIFICATION_CSV,
 };

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use super::{
     ControllerError, ControllerSetup, Decision, ForecastView, InstanceDump, RbcController,
-    SampleContext, SolveStats, SupervisoryController,
+    SampleContext, SolveReport, SupervisoryController,
 };
 use crate::building::Building;
 use crate::controller::RbcKind;
@@ -182,8 +182,8 @@ impl SupervisoryController for ExmpcController {
 }
 
 /// An MPC step's figures for the per-sample statistics.
-pub(super) fn mpc_stats(step: &MpcStep) -> SolveStats {
-    SolveStats {
+pub(super) fn mpc_stats(step: &MpcStep) -> SolveReport {
+    SolveReport {
         wall_ms: step.wall_time.as_secs_f64() * 1e3,
         iterations: step.iterations,
         status: format!("{:?}", step.status),

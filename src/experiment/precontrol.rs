@@ -47,7 +47,7 @@ pub struct PreControlOutcome {
     pub handoff: Option<AdaptiveController>,
     /// Per-sample estimates of an identification phase (measured, true and estimated
     /// states), written to `identification.csv` for the estimation figure; empty otherwise.
-    pub trace: Vec<crate::identification::SampleRecord>,
+    pub trace: Vec<crate::identification::IdentificationSample>,
 }
 
 /// Drives the plant from the simulation start to the control start.

@@ -12,10 +12,10 @@ use crate::weather::Calendar;
 
 use super::{ExperimentError, ForecastView};
 
-/// One row: what the controller saw at t_k, what it applied over [t_k, t_k + Δt) and the
-/// energy metered over that sample.
+/// One row of the trajectory CSV: what the controller saw at t_k, what it applied over
+/// [t_k, t_k + Δt) and the energy metered over that sample.
 #[derive(Debug, Clone, Copy)]
-pub struct SampleRecord<'a> {
+pub struct TrajectoryRow<'a> {
     /// Time t_k, s.
     pub t_s: f64,
     /// Forecast from t_k (node 0 gives T_amb, GHI and the band in force).
@@ -114,7 +114,7 @@ impl TrajectoryWriter {
     }
 
     /// Appends one row (flushing every `flush_every` rows).
-    pub fn write(&mut self, r: &SampleRecord<'_>) -> Result<(), ExperimentError> {
+    pub fn write(&mut self, r: &TrajectoryRow<'_>) -> Result<(), ExperimentError> {
         let (l, m) = (self.layout, r.measurement);
         let band = r.forecast.comfort_band(0);
         let mut s = format!(
@@ -184,7 +184,7 @@ pub fn write_identification_csv(
     path: &Path,
     calendar: &Calendar,
     zone_names: &[String],
-    records: &[crate::identification::SampleRecord],
+    records: &[crate::identification::IdentificationSample],
 ) -> Result<(), ExperimentError> {
     let err = |e| ExperimentError::io(path, e);
     let mut out = BufWriter::new(File::create(path).map_err(err)?);

@@ -21,7 +21,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::metrics::{prediction_record, solve_stats, SolveStats};
+use super::metrics::{mhe_solve_spread, prediction_record, MheSolveSpread};
 use super::IdentificationError;
 use crate::mhe::{MheSettings, MovingHorizonEstimator};
 use crate::model::LearnedModel;
@@ -268,7 +268,7 @@ impl BmsLog {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OfflinePass {
     /// MHE solve statistics of the pass.
-    pub mhe: SolveStats,
+    pub mhe: MheSolveSpread,
     /// 4-hour open-loop prediction RMSE of zones and T_sc against the log's measurements,
     /// from the MHE's state estimates every hour, with the pass's final parameters, K.
     #[serde(deserialize_with = "crate::nan_as_null::f64")]
@@ -349,7 +349,7 @@ pub fn offline_fit(
         }
         params = mhe.params().to_vec();
         out.push(OfflinePass {
-            mhe: solve_stats(&solves),
+            mhe: mhe_solve_spread(&solves),
             replay_rmse_k: replay_rmse(model, &params, log, &estimates, &dists, settings),
         });
     }

@@ -236,9 +236,10 @@ pub fn residual_stats(
     (rmse, outputs)
 }
 
-/// MHE wall-time and iteration statistics.
+/// Spread (median, p95, max) of wall time and iterations over an identification's MHE
+/// solves; one solve's figures are [`crate::nlp::SolveStats`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SolveStats {
+pub struct MheSolveSpread {
     /// Number of NLP solves.
     pub solves: usize,
     /// Solves whose result was not adopted (Ipopt failure).
@@ -268,13 +269,13 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[rank.clamp(1, sorted.len()) - 1]
 }
 
-/// Statistics of (wall time ms, iterations, adopted) per solve.
-pub fn solve_stats(solves: &[(f64, usize, bool)]) -> SolveStats {
+/// The spread of (wall time ms, iterations, adopted) per MHE solve.
+pub fn mhe_solve_spread(solves: &[(f64, usize, bool)]) -> MheSolveSpread {
     let mut t: Vec<f64> = solves.iter().map(|s| s.0).collect();
     t.sort_by(f64::total_cmp);
     let mut it: Vec<f64> = solves.iter().map(|s| s.1 as f64).collect();
     it.sort_by(f64::total_cmp);
-    SolveStats {
+    MheSolveSpread {
         solves: solves.len(),
         failures: solves.iter().filter(|s| !s.2).count(),
         median_ms: percentile(&t, 0.5),

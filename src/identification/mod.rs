@@ -23,8 +23,8 @@ pub use history::{
     offline_fit, zone_column, BmsLog, HistoryError, LogSample, OfflineFit, OfflinePass,
 };
 pub use metrics::{
-    convergence_step, prediction_record, residual_stats, solve_stats, OutputResiduals,
-    PredictionRecord, PredictionRmse, SolveStats, DIVERGED_K, PREDICTION_SUBSTEPS,
+    convergence_step, mhe_solve_spread, prediction_record, residual_stats, MheSolveSpread,
+    OutputResiduals, PredictionRecord, PredictionRmse, DIVERGED_K, PREDICTION_SUBSTEPS,
 };
 pub(crate) use plant::states_of;
 pub use plant::{BuildingPlant, IdentificationPlant, LearnedPlant, Site, StateSample};
@@ -113,9 +113,10 @@ impl Default for IdentificationConfig {
     }
 }
 
-/// One sample of the run (for the estimation figure).
+/// One sample of an identification run: measured, true and estimated states (for the
+/// estimation figure).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SampleRecord {
+pub struct IdentificationSample {
     /// Sample index k.
     pub k: usize,
     /// Time, s.
@@ -187,7 +188,7 @@ pub struct IdentificationReport {
     /// 4-hour RMSE of every prediction start.
     pub rmse_by_start: Vec<StartRmse>,
     /// MHE solve statistics over all samples.
-    pub mhe: SolveStats,
+    pub mhe: MheSolveSpread,
     /// Final parameter estimate.
     #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub final_params: Vec<f64>,
@@ -199,7 +200,7 @@ pub struct IdentificationRun {
     /// The summary.
     pub report: IdentificationReport,
     /// Per-sample records (empty unless `record_samples`).
-    pub records: Vec<SampleRecord>,
+    pub records: Vec<IdentificationSample>,
 }
 
 /// Runs the plant alone under the excitation for `samples` samples (no estimator), so the
@@ -343,7 +344,7 @@ pub fn run_identification_with(
             ));
         }
         if config.record_samples {
-            records.push(SampleRecord {
+            records.push(IdentificationSample {
                 k,
                 t_s,
                 measured: y,
@@ -417,7 +418,7 @@ pub fn run_identification_with(
                 t_sh: r.rmse_t_sh_k,
             })
             .collect(),
-        mhe: solve_stats(&solves),
+        mhe: mhe_solve_spread(&solves),
         final_params: identifier.params().to_vec(),
     };
     Ok(IdentificationRun { report, records })

@@ -122,7 +122,7 @@ pub struct MheSnapshot {
     /// Sample index of that window's first node.
     pub prev_start: usize,
     /// The last full-window solution, to warm-start the next.
-    pub warm: Option<crate::mpc::WarmStartData>,
+    pub warm: Option<WarmStart>,
     /// The defences' state and counters (absent in states saved before them).
     #[serde(default)]
     pub defences: DefenceState,
@@ -151,7 +151,7 @@ impl MovingHorizonEstimator {
             p_hat: self.p_hat.clone(),
             prev_nodes: self.prev_nodes.clone(),
             prev_start: self.prev_start,
-            warm: self.warm.as_ref().map(Into::into),
+            warm: self.warm.clone(),
             defences: self.defence.clone(),
         }
     }
@@ -167,7 +167,7 @@ impl MovingHorizonEstimator {
         mhe.window = snapshot.window;
         mhe.prev_nodes = snapshot.prev_nodes;
         mhe.prev_start = snapshot.prev_start;
-        mhe.warm = snapshot.warm.as_ref().map(Into::into);
+        mhe.warm = snapshot.warm;
         mhe.defence = snapshot.defences;
         Ok(mhe)
     }

@@ -112,45 +112,10 @@ pub struct MpcInstance {
     pub input: InstanceInput,
     /// The warm start the solve began from (already shifted), if it was warm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub warm_start: Option<WarmStartData>,
+    pub warm_start: Option<WarmStart>,
     /// The solve's result, when the instance was written after a solve.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solution: Option<InstanceSolution>,
-}
-
-/// Primal point and multipliers of a warm start (serialisable).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct WarmStartData {
-    /// x.
-    pub x: Vec<f64>,
-    /// λ.
-    pub lambda: Vec<f64>,
-    /// z_L.
-    pub z_lower: Vec<f64>,
-    /// z_U.
-    pub z_upper: Vec<f64>,
-}
-
-impl From<&WarmStart> for WarmStartData {
-    fn from(w: &WarmStart) -> Self {
-        Self {
-            x: w.x.clone(),
-            lambda: w.lambda.clone(),
-            z_lower: w.z_lower.clone(),
-            z_upper: w.z_upper.clone(),
-        }
-    }
-}
-
-impl From<&WarmStartData> for WarmStart {
-    fn from(w: &WarmStartData) -> Self {
-        Self {
-            x: w.x.clone(),
-            lambda: w.lambda.clone(),
-            z_lower: w.z_lower.clone(),
-            z_upper: w.z_upper.clone(),
-        }
-    }
 }
 
 /// Why an instance could not be read or rebuilt.
@@ -262,7 +227,7 @@ impl MpcInstance {
                 u_prev: input.u_prev.to_vec(),
                 forecast: input.forecast.clone(),
             },
-            warm_start: warm_start.map(WarmStartData::from),
+            warm_start: warm_start.cloned(),
             solution: solution.map(InstanceSolution::from),
         }
     }
@@ -534,7 +499,7 @@ impl MpcInstance {
                         });
                     }
                 }
-                mpc.set_warm_start(Some(w.into()));
+                mpc.set_warm_start(Some(w.clone()));
             }
         }
         Ok(mpc.step(&self.mpc_input())?)

@@ -10,8 +10,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 pub use instance::{
-    InstanceError, InstanceInput, InstanceSolution, ModelKind, MpcInstance, WarmStartData,
-    MPC_INSTANCE_SCHEMA,
+    InstanceError, InstanceInput, InstanceSolution, ModelKind, MpcInstance, MPC_INSTANCE_SCHEMA,
 };
 pub use problem::{MpcProblem, OutputLimit, J_PER_KWH};
 pub use settings::{MpcSettings, MAX_ELEMENTS_PER_SAMPLE};
@@ -143,7 +142,7 @@ pub enum MpcError {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MpcSnapshot {
     /// The last solution (or a start to use as it is, if `unshifted`).
-    pub warm: Option<WarmStartData>,
+    pub warm: Option<WarmStart>,
     /// True when `warm` is a start rather than a solution to shift.
     pub unshifted: bool,
     /// The last successful plan.
@@ -237,7 +236,7 @@ impl EconomicMpc {
     /// The state carried between samples.
     pub fn snapshot(&self) -> MpcSnapshot {
         MpcSnapshot {
-            warm: self.warm.as_ref().map(Into::into),
+            warm: self.warm.clone(),
             unshifted: self.unshifted,
             plan: self.plan.clone(),
             plan_age: self.plan_age,
@@ -246,7 +245,7 @@ impl EconomicMpc {
 
     /// Continues from a snapshot taken of an MPC with the same model and settings.
     pub fn restore(&mut self, s: MpcSnapshot) {
-        self.warm = s.warm.as_ref().map(Into::into);
+        self.warm = s.warm;
         self.unshifted = s.unshifted;
         self.plan = s.plan;
         self.plan_age = s.plan_age;

@@ -2,6 +2,8 @@
 
 use std::time::Duration;
 
+use serde::{Deserialize, Serialize};
+
 use super::{LdlStats, LinearSolver, SolveStatus};
 
 /// Which user callback an event came from.
@@ -86,7 +88,9 @@ pub struct IterationInfo {
 }
 
 /// Primal point and all multipliers, as returned by a solve, for warm-starting the next.
-#[derive(Debug, Clone, PartialEq)]
+/// Serialisable because instance files and saved MPC/MHE states carry one
+/// (`docs/instances.md`); the field names are that JSON's keys.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WarmStart {
     /// Primal point x, length n.
     pub x: Vec<f64>,
