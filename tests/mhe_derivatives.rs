@@ -45,7 +45,7 @@ fn loaded_problem(
             p.nlp.set_quad_offset(q, -(v + rng.random_range(-0.3..0.3)));
         }
         if l < intervals {
-            for src in p.nlp.input(l).to_vec() {
+            for src in p.nlp.layout().input(l).to_vec() {
                 p.nlp.set_value(src, rng.random_range(12.0..24.0));
             }
         }
@@ -54,13 +54,18 @@ fn loaded_problem(
         p.nlp.set_quad_offset(q, -22.0);
     }
     let p0 = model.random_params(seed);
-    for (j, (&q, src)) in p.param_reg.iter().zip(p.nlp.params().to_vec()).enumerate() {
+    for (j, (&q, src)) in p
+        .param_reg
+        .iter()
+        .zip(p.nlp.layout().params().to_vec())
+        .enumerate()
+    {
         p.nlp.set_quad_offset(q, -p0[j] * 1.1);
         p.nlp.set_quad_weight(q, 1.0 + j as f64 * 0.01);
         p.nlp.set_value(src, p0[j]);
     }
     p.nlp.set_guess_from_nodes(&xc, &xd);
-    for (src, &v) in p.nlp.params().to_vec().iter().zip(&p0) {
+    for (src, &v) in p.nlp.layout().params().to_vec().iter().zip(&p0) {
         p.nlp.set_value(*src, v);
     }
     let x: Vec<f64> = p

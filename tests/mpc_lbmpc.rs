@@ -175,7 +175,7 @@ fn lbmpc_with_reference_parameters_beats_the_rbc_over_a_day_and_its_instance_che
     let b = nlp.bounds();
     let mut occupied_limit = false;
     for l in 1..=48 {
-        let Src::Var(sc) = nlp.xd_node(l)[0] else {
+        let Src::Var(sc) = nlp.layout().xd_node(l)[0] else {
             panic!("T_sc at node {l} is not a variable")
         };
         let t_sc = sol.x[sc];
@@ -185,7 +185,7 @@ fn lbmpc_with_reference_parameters_beats_the_rbc_over_a_day_and_its_instance_che
             "{l}"
         );
         occupied_limit |= b.x_upper[sc] == 20.0;
-        for &src in &nlp.xd_node(l)[1..] {
+        for &src in &nlp.layout().xd_node(l)[1..] {
             let t_sh = nlp.value(src, &sol.x);
             assert!(
                 t_sh >= t_sc && t_sh <= inst.settings.t_sh_max_c + 1e-6,

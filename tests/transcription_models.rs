@@ -87,7 +87,7 @@ fn plant_collocation_error(degree: usize, elements: usize, rk4_step_s: f64) -> f
     for k in 0..=k_n {
         nlp.set_disturbance(k, &dvec);
     }
-    for (s, &v) in nlp.xc_node(0).to_vec().iter().zip(&x0) {
+    for (s, &v) in nlp.layout().xc_node(0).to_vec().iter().zip(&x0) {
         nlp.set_value(*s, v);
     }
     // Setpoint steps at samples 0 and 6 excite the fast valve and PI dynamics and drive
@@ -100,7 +100,7 @@ fn plant_collocation_error(degree: usize, elements: usize, rk4_step_s: f64) -> f
         }
     };
     for k in 0..k_n {
-        for (s, &v) in nlp.input(k).to_vec().iter().zip(&u_at(k)) {
+        for (s, &v) in nlp.layout().input(k).to_vec().iter().zip(&u_at(k)) {
             nlp.set_value(*s, v);
         }
     }
@@ -111,7 +111,7 @@ fn plant_collocation_error(degree: usize, elements: usize, rk4_step_s: f64) -> f
     let mut worst: f64 = 0.0;
     for k in 1..=k_n {
         sim.advance(&u_at(k - 1), &|_t: f64| d.clone()).unwrap();
-        let coll = nlp.values(nlp.xc_node(k), &x);
+        let coll = nlp.values(nlp.layout().xc_node(k), &x);
         for (c, s) in coll.iter().zip(sim.state()).take(5) {
             worst = worst.max((c - s).abs());
         }
@@ -196,17 +196,17 @@ fn learned_collocation_reproduces_its_forward_simulation() {
         for (k, d) in dist.iter().enumerate() {
             nlp.set_disturbance(k, d);
         }
-        for (s, &v) in nlp.xc_node(0).to_vec().iter().zip(&xc0) {
+        for (s, &v) in nlp.layout().xc_node(0).to_vec().iter().zip(&xc0) {
             nlp.set_value(*s, v);
         }
-        for (s, &v) in nlp.xd_node(0).to_vec().iter().zip(&xd0) {
+        for (s, &v) in nlp.layout().xd_node(0).to_vec().iter().zip(&xd0) {
             nlp.set_value(*s, v);
         }
-        for (s, &v) in nlp.params().to_vec().iter().zip(&p) {
+        for (s, &v) in nlp.layout().params().to_vec().iter().zip(&p) {
             nlp.set_value(*s, v);
         }
         for (k, u) in inputs.iter().enumerate() {
-            for (s, &v) in nlp.input(k).to_vec().iter().zip(u) {
+            for (s, &v) in nlp.layout().input(k).to_vec().iter().zip(u) {
                 nlp.set_value(*s, v);
             }
         }
@@ -214,8 +214,8 @@ fn learned_collocation_reproduces_its_forward_simulation() {
         let x = simulate_by_collocation(&mut nlp);
         let mut worst: f64 = 0.0;
         for k in 1..=k_n {
-            let zc = nlp.values(nlp.xc_node(k), &x);
-            let zd = nlp.values(nlp.xd_node(k), &x);
+            let zc = nlp.values(nlp.layout().xc_node(k), &x);
+            let zd = nlp.values(nlp.layout().xd_node(k), &x);
             for (a, b) in zc
                 .iter()
                 .zip(&reference.xc[k])
@@ -234,10 +234,11 @@ fn learned_free_nlp(model: &LearnedModel, k_n: usize, seed: u64) -> (Collocation
     let mut b = OcpBuilder::new(model, spec(k_n, 4, Freedom::Free, true)).unwrap();
     for k in 0..=k_n {
         for s in b
+            .layout()
             .xc_node(k)
             .to_vec()
             .into_iter()
-            .chain(b.xd_node(k).to_vec())
+            .chain(b.layout().xd_node(k).to_vec())
         {
             b.add_objective_quadratic(&[(s, 1.0)], -20.0, 25.0);
         }
@@ -251,7 +252,7 @@ fn learned_free_nlp(model: &LearnedModel, k_n: usize, seed: u64) -> (Collocation
         nlp.set_disturbance(k, &learned_disturbance(k));
     }
     for k in 0..k_n {
-        for s in nlp.input(k).to_vec() {
+        for s in nlp.layout().input(k).to_vec() {
             nlp.set_value(s, rng.random_range(12.0..24.0));
         }
     }
@@ -259,13 +260,13 @@ fn learned_free_nlp(model: &LearnedModel, k_n: usize, seed: u64) -> (Collocation
         .map(|_| rng.random_range(12.0..30.0))
         .collect();
     let mut x = x;
-    for (s, &v) in nlp.params().to_vec().iter().zip(&p) {
+    for (s, &v) in nlp.layout().params().to_vec().iter().zip(&p) {
         if let lbmpc::transcription::Src::Var(i) = s {
             x[*i] = v;
         }
     }
     for k in 0..k_n {
-        for &w in nlp.discrete_noise(k) {
+        for &w in nlp.layout().discrete_noise(k) {
             x[w] = rng.random_range(-0.5..0.5);
         }
     }
@@ -327,14 +328,14 @@ fn plant_nlp_passes_derivative_checks() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let mut x = vec![0.0; nlp.n_vars()];
     for k in 0..=k_n {
-        for (i, s) in nlp.xc_node(k).to_vec().into_iter().enumerate() {
+        for (i, s) in nlp.layout().xc_node(k).to_vec().into_iter().enumerate() {
             if let lbmpc::transcription::Src::Var(v) = s {
                 x[v] = xs[i] + rng.random_range(-0.3..0.3);
             }
         }
     }
     for k in 0..k_n {
-        for (i, s) in nlp.input(k).to_vec().into_iter().enumerate() {
+        for (i, s) in nlp.layout().input(k).to_vec().into_iter().enumerate() {
             if let lbmpc::transcription::Src::Var(v) = s {
                 x[v] = [13.0, 23.0, 12.0, 23.5, 12.0, 22.5][i] + rng.random_range(-1.0..1.0);
             }
@@ -343,7 +344,9 @@ fn plant_nlp_passes_derivative_checks() {
     // Collocation points: near the node values.
     let x0 = x.clone();
     nlp.set_initial_point(&x0);
-    let nodes: Vec<Vec<f64>> = (0..=k_n).map(|k| nlp.values(nlp.xc_node(k), &x0)).collect();
+    let nodes: Vec<Vec<f64>> = (0..=k_n)
+        .map(|k| nlp.values(nlp.layout().xc_node(k), &x0))
+        .collect();
     nlp.set_guess_from_nodes(&nodes, &vec![vec![]; k_n + 1]);
     let x = nlp.initial_point();
     let lambda: Vec<f64> = (0..nlp.n_rows())
@@ -363,7 +366,7 @@ fn plant_nlp_passes_derivative_checks() {
         n2.set_disturbance(1, &dvec);
         let nodes = vec![xs.clone(); 2];
         n2.set_guess_from_nodes(&nodes, &[vec![], vec![]]);
-        for s in n2.input(0).to_vec() {
+        for s in n2.layout().input(0).to_vec() {
             n2.set_value(s, 15.0);
         }
         n2

@@ -193,7 +193,7 @@ fn toy_problem_with(spec: OcpSpec, explicit_jumps: bool) -> CollocationNlp {
     let k_n = spec.intervals;
     for k in 1..=k_n {
         let s = b.add_variables(1, 0.0, f64::INFINITY, Some((k, "slack")));
-        let a = b.xc_node(k)[0];
+        let a = b.layout().xc_node(k)[0];
         // a + s ≥ 19 with ρ = 3 on the slack.
         b.add_row(
             &[(a, 1.0), (Src::Var(s.start), 1.0)],
@@ -210,16 +210,20 @@ fn toy_problem_with(spec: OcpSpec, explicit_jumps: bool) -> CollocationNlp {
         b.route_to_row(e, 0, row, 0.001);
     }
     for k in 0..k_n {
-        let u = b.input(k)[0];
+        let u = b.layout().input(k)[0];
         b.set_bounds(u, -5.0, 5.0);
-        let prev = if k > 0 { Some(b.input(k - 1)[0]) } else { None };
+        let prev = if k > 0 {
+            Some(b.layout().input(k - 1)[0])
+        } else {
+            None
+        };
         match prev {
             Some(p) => b.add_objective_quadratic(&[(u, 1.0), (p, -1.0)], 0.0, 0.2),
             None => b.add_objective_quadratic(&[(u, 1.0)], -1.0, 0.2),
         };
         if spec.process_noise {
             for s in 0..3 {
-                let jump = b.noise_terms(k, s);
+                let jump = b.layout().noise_terms(k, s);
                 if explicit_jumps && s < 2 {
                     let v = b
                         .add_variables(1, f64::NEG_INFINITY, f64::INFINITY, None)
@@ -236,12 +240,12 @@ fn toy_problem_with(spec: OcpSpec, explicit_jumps: bool) -> CollocationNlp {
     }
     // Measurements of a and q (the same variable twice in one term on purpose).
     for k in 0..=k_n {
-        let a = b.xc_node(k)[0];
-        let q = b.xd_node(k)[0];
+        let a = b.layout().xc_node(k)[0];
+        let q = b.layout().xd_node(k)[0];
         b.add_objective_quadratic(&[(a, 0.5), (a, 0.5)], -(20.0 + 0.1 * k as f64), 1.0);
         b.add_objective_quadratic(&[(q, 1.0)], -16.0, 0.5);
     }
-    let p = b.params().to_vec();
+    let p = b.layout().params().to_vec();
     b.add_objective_quadratic(&[(p[0], 1.0)], -1.0, 0.1);
     b.add_objective_quadratic(&[(p[1], 1.0)], -0.5, 0.1);
     let mut nlp = b.build();
@@ -253,11 +257,11 @@ fn toy_problem_with(spec: OcpSpec, explicit_jumps: bool) -> CollocationNlp {
         .collect();
     let xd: Vec<Vec<f64>> = (0..=k_n).map(|_| vec![16.0]).collect();
     nlp.set_guess_from_nodes(&xc, &xd);
-    for (i, &s) in nlp.params().to_vec().iter().enumerate() {
+    for (i, &s) in nlp.layout().params().to_vec().iter().enumerate() {
         nlp.set_value(s, [1.0, 0.5][i]);
     }
     for k in 0..k_n {
-        let u = nlp.input(k)[0];
+        let u = nlp.layout().input(k)[0];
         nlp.set_value(u, 1.0);
     }
     nlp
@@ -323,8 +327,8 @@ fn eliminated_continuity_keeps_the_optimum_of_the_explicit_formulation() {
     assert!((a.objective - b.objective).abs() < 1e-7 * (1.0 + b.objective.abs()));
     for k in 0..=4 {
         let (xa, xb) = (
-            implicit.values(implicit.xc_node(k), &a.x),
-            explicit.values(explicit.xc_node(k), &b.x),
+            implicit.values(implicit.layout().xc_node(k), &a.x),
+            explicit.values(explicit.layout().xc_node(k), &b.x),
         );
         for (va, vb) in xa.iter().zip(&xb) {
             assert!((va - vb).abs() < 1e-6, "node {k}: {xa:?} vs {xb:?}");
@@ -333,7 +337,7 @@ fn eliminated_continuity_keeps_the_optimum_of_the_explicit_formulation() {
     // The jump is non-zero at the optimum: the noise is doing work, not vanishing.
     let jumps: f64 = (0..4)
         .map(|k| {
-            let terms = implicit.noise_terms(k, 0);
+            let terms = implicit.layout().noise_terms(k, 0);
             terms
                 .iter()
                 .map(|&(src, c)| c * implicit.value(src, &a.x))
@@ -349,18 +353,18 @@ fn shifting_moves_each_tagged_quantity_one_sample_earlier() {
     let nlp = toy_problem(full_spec());
     let x: Vec<f64> = (0..nlp.n_vars()).map(|i| i as f64).collect();
     let xs = nlp.shift_vars(&x);
-    let Src::Var(a1) = nlp.xc_node(1)[0] else {
+    let Src::Var(a1) = nlp.layout().xc_node(1)[0] else {
         panic!()
     };
-    let Src::Var(a2) = nlp.xc_node(2)[0] else {
+    let Src::Var(a2) = nlp.layout().xc_node(2)[0] else {
         panic!()
     };
-    let Src::Var(a4) = nlp.xc_node(4)[0] else {
+    let Src::Var(a4) = nlp.layout().xc_node(4)[0] else {
         panic!()
     };
     assert_eq!(xs[a1], x[a2]);
     assert_eq!(xs[a4], x[a4], "the last node keeps its value");
-    let Src::Var(p0) = nlp.params()[0] else {
+    let Src::Var(p0) = nlp.layout().params()[0] else {
         panic!()
     };
     assert_eq!(xs[p0], x[p0], "parameters do not shift");

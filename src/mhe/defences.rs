@@ -56,7 +56,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::settings::StateWeights;
+use super::groups::StateWeights;
 
 /// Settings of the defences; serde-able. `Default` is every defence off (bit-identical to
 /// the estimator before them); [`recommended`](Self::recommended) for faulty data.

@@ -11,6 +11,7 @@
 //! prediction filling the entries that are missing.
 
 mod defences;
+mod groups;
 mod problem;
 mod settings;
 mod window;
@@ -19,8 +20,9 @@ use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 pub use defences::{DefenceCounts, DefenceState, MheDefences};
+pub use groups::{GroupValues, StateWeights};
 pub use problem::MheProblem;
-pub use settings::{GroupValues, MheSettings, SettingsError, StateWeights};
+pub use settings::{MheSettings, SettingsError};
 pub use window::{Window, WindowNode};
 
 use crate::model::LearnedModel;
@@ -357,7 +359,7 @@ impl MovingHorizonEstimator {
                     x[*i] = v;
                 }
             }
-            for &i in nlp.discrete_noise(intervals - 1) {
+            for &i in nlp.layout().discrete_noise(intervals - 1) {
                 x[i] = 0.0;
             }
             StartPoint::Warm(WarmStart {
@@ -386,7 +388,14 @@ impl MovingHorizonEstimator {
             let xc: Vec<Vec<f64>> = nodes.iter().map(|x| x[..n].to_vec()).collect();
             let xd: Vec<Vec<f64>> = nodes.iter().map(|x| x[n..].to_vec()).collect();
             problem.nlp.set_guess_from_nodes(&xc, &xd);
-            for (s, &v) in problem.nlp.params().to_vec().iter().zip(&self.p_hat) {
+            for (s, &v) in problem
+                .nlp
+                .layout()
+                .params()
+                .to_vec()
+                .iter()
+                .zip(&self.p_hat)
+            {
                 problem.nlp.set_value(*s, v);
             }
             StartPoint::Cold
@@ -402,7 +411,7 @@ impl MovingHorizonEstimator {
             let nodes: Vec<Vec<f64>> = (0..=intervals)
                 .map(|l| problem.nlp.values(&problem.node_states(l), &sol.x))
                 .collect();
-            let p_new = problem.nlp.values(problem.nlp.params(), &sol.x);
+            let p_new = problem.nlp.values(problem.nlp.layout().params(), &sol.x);
             (nodes, p_new)
         });
         // The guard: reject an update whose predictions explode (module `defences`).
@@ -618,7 +627,13 @@ impl MovingHorizonEstimator {
                 }
             }
             if l < intervals {
-                for (src, &u) in nlp.input(l).to_vec().iter().zip(self.window.input(l)) {
+                for (src, &u) in nlp
+                    .layout()
+                    .input(l)
+                    .to_vec()
+                    .iter()
+                    .zip(self.window.input(l))
+                {
                     nlp.set_value(*src, u);
                 }
             }

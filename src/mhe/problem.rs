@@ -60,7 +60,7 @@ impl MheProblem {
         }
         let mut meas = Vec::with_capacity(intervals + 1);
         for l in 0..=intervals {
-            let x = b.node_states(l);
+            let x = b.layout().node_states(l);
             for &s in &x[n..] {
                 b.set_bounds(s, s_lo, s_hi);
             }
@@ -86,7 +86,7 @@ impl MheProblem {
                 );
             }
         }
-        let x0 = b.node_states(0);
+        let x0 = b.layout().node_states(0);
         let arrival = x0
             .iter()
             .enumerate()
@@ -96,12 +96,12 @@ impl MheProblem {
             .collect();
         for k in 0..intervals {
             for s in 0..2 * n + 1 {
-                let w = b.noise_terms(k, s);
+                let w = b.layout().noise_terms(k, s);
                 b.add_objective_quadratic(&w, 0.0, settings.pw.for_state(s, n));
             }
         }
         let (p_lo, p_hi) = model.param_bounds();
-        let params = b.params().to_vec();
+        let params = b.layout().params().to_vec();
         let mut param_reg = Vec::with_capacity(params.len());
         for (j, &src) in params.iter().enumerate() {
             b.set_bounds(src, p_lo[j], p_hi[j]);
@@ -119,6 +119,6 @@ impl MheProblem {
 
     /// The 2n + 1 state sources of node l, x = [T_z (n), T_sc, T_sh (n)].
     pub fn node_states(&self, l: usize) -> Vec<Src> {
-        self.nlp.node_states(l)
+        self.nlp.layout().node_states(l)
     }
 }

@@ -281,13 +281,13 @@ impl EconomicMpc {
             }
         }
         let p = &mut self.problem;
-        for (s, &v) in p.nlp.xc_node(0).to_vec().iter().zip(input.xc) {
+        for (s, &v) in p.nlp.layout().xc_node(0).to_vec().iter().zip(input.xc) {
             p.nlp.set_value(*s, v);
         }
-        for (s, &v) in p.nlp.xd_node(0).to_vec().iter().zip(input.xd) {
+        for (s, &v) in p.nlp.layout().xd_node(0).to_vec().iter().zip(input.xd) {
             p.nlp.set_value(*s, v);
         }
-        for (s, &v) in p.nlp.params().to_vec().iter().zip(input.params) {
+        for (s, &v) in p.nlp.layout().params().to_vec().iter().zip(input.params) {
             p.nlp.set_value(*s, v);
         }
         for (k, d) in f.disturbances.iter().enumerate() {
@@ -321,7 +321,7 @@ impl EconomicMpc {
         self.guess_from_inputs(input, &inputs);
         let p = &mut self.problem;
         for k in 0..n_h {
-            for (s, &v) in p.nlp.input(k).to_vec().iter().zip(input.u_prev) {
+            for (s, &v) in p.nlp.layout().input(k).to_vec().iter().zip(input.u_prev) {
                 p.nlp.set_value(*s, v);
             }
         }
@@ -332,7 +332,9 @@ impl EconomicMpc {
     fn repair_warm_start(&mut self, input: &MpcInput<'_>, w: &mut WarmStart) {
         let n_h = self.settings.horizon;
         let nlp = &self.problem.nlp;
-        let inputs: Vec<Vec<f64>> = (0..n_h).map(|k| nlp.values(nlp.input(k), &w.x)).collect();
+        let inputs: Vec<Vec<f64>> = (0..n_h)
+            .map(|k| nlp.values(nlp.layout().input(k), &w.x))
+            .collect();
         self.problem.nlp.set_initial_point(&w.x);
         self.guess_from_inputs(input, &inputs);
         w.x = crate::nlp::Nlp::initial_point(&self.problem.nlp);
@@ -452,9 +454,11 @@ impl EconomicMpc {
         let (plan, predicted) = if x.is_empty() {
             (Vec::new(), Vec::new())
         } else {
-            let plan: Vec<Vec<f64>> = (0..n_h).map(|k| nlp.values(nlp.input(k), &x)).collect();
+            let plan: Vec<Vec<f64>> = (0..n_h)
+                .map(|k| nlp.values(nlp.layout().input(k), &x))
+                .collect();
             let pred = (1..=n_h)
-                .map(|l| nlp.values(&nlp.xc_node(l)[..n], &x))
+                .map(|l| nlp.values(&nlp.layout().xc_node(l)[..n], &x))
                 .collect();
             (plan, pred)
         };

@@ -75,7 +75,7 @@ impl MpcProblem {
             let mut rows_l = Vec::with_capacity(n);
             let mut slack_l = Vec::with_capacity(n);
             for i in 0..n {
-                let tz = b.xc_node(l)[i];
+                let tz = b.layout().xc_node(l)[i];
                 let (s_lo, s_hi) = (s.start + 2 * i, s.start + 2 * i + 1);
                 let lo = b.add_row(
                     &[(tz, 1.0), (Src::Var(s_lo), 1.0)],
@@ -103,7 +103,7 @@ impl MpcProblem {
             // Limits on outputs that are states are bounds; the others are rows.
             t_sc_limits.push(match model.output_state(HvacOutputs::T_SC) {
                 Some(j) => {
-                    let src = b.node_state(l, j);
+                    let src = b.layout().node_state(l, j);
                     b.set_bounds(src, settings.t_sc_min_c, inf);
                     OutputLimit::Bound(src)
                 }
@@ -123,7 +123,7 @@ impl MpcProblem {
                     b.route_to_row(e, HvacOutputs::T_SC, r, -1.0);
                 }
                 match model.output_state(out.t_sh(i)) {
-                    Some(j) => b.set_bounds(b.node_state(l, j), -inf, settings.t_sh_max_c),
+                    Some(j) => b.set_bounds(b.layout().node_state(l, j), -inf, settings.t_sh_max_c),
                     None => {
                         let r = b.add_row(&[], -inf, settings.t_sh_max_c, Some((l, "t_sh_hi", i)));
                         b.route_to_row(e, out.t_sh(i), r, 1.0);
@@ -134,12 +134,12 @@ impl MpcProblem {
         let r = settings.r_kwh_per_k2;
         let mut first_moves = Vec::with_capacity(n_u);
         for k in 0..settings.horizon {
-            let u_k = b.input(k).to_vec();
+            let u_k = b.layout().input(k).to_vec();
             for (i, &u) in u_k.iter().enumerate() {
                 if k == 0 {
                     first_moves.push(b.add_objective_quadratic(&[(u, 1.0)], 0.0, r));
                 } else {
-                    let prev = b.input(k - 1)[i];
+                    let prev = b.layout().input(k - 1)[i];
                     b.add_objective_quadratic(&[(u, 1.0), (prev, -1.0)], 0.0, r);
                 }
             }
@@ -157,7 +157,7 @@ impl MpcProblem {
     /// Sets the input bounds on every interval.
     pub fn set_input_bounds(&mut self, t_cs_c: (f64, f64), t_zs_c: (f64, f64)) {
         for k in 0..self.nlp.spec().intervals {
-            let u = self.nlp.input(k).to_vec();
+            let u = self.nlp.layout().input(k).to_vec();
             self.nlp.set_bounds(u[0], t_cs_c.0, t_cs_c.1);
             for &s in &u[1..] {
                 self.nlp.set_bounds(s, t_zs_c.0, t_zs_c.1);

@@ -2,61 +2,12 @@
 
 use std::collections::HashMap;
 
-use super::builder::{ElementId, OcpBuilder, OcpSpec, QuadId, Tag};
 use super::layout::Layout;
 use super::model::{ModelDims, SharedMap};
+use super::spec::OcpSpec;
+use super::terms::{Element, ElementId, Quad, QuadId, Tag, Target, Terms};
 use super::Src;
 use crate::nlp::{Bounds, EvalResult, Nlp, NlpDims, Sparsity};
-
-/// Where an element output goes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) enum Target {
-    /// A constraint row.
-    Row(usize),
-    /// The objective.
-    Objective,
-}
-
-/// A smooth map evaluated on a few sources, its outputs routed with coefficients.
-#[derive(Debug, Clone)]
-pub(super) struct Element {
-    pub(super) map: usize,
-    pub(super) z: Vec<Src>,
-    /// Sample node whose disturbance vector is the map's data.
-    pub(super) node: usize,
-    /// Collocation time τ, appended to the data of right-hand-side elements.
-    pub(super) tau: Option<f64>,
-    /// (output, target, coefficient).
-    pub(super) targets: Vec<(usize, Target, f64)>,
-}
-
-impl Element {
-    pub(super) fn new(
-        map: usize,
-        z: Vec<Src>,
-        node: usize,
-        tau: Option<f64>,
-        targets: Vec<(usize, Target, f64)>,
-    ) -> Self {
-        Self {
-            map,
-            z,
-            node,
-            tau,
-            targets,
-        }
-    }
-}
-
-/// weight·(Σ coef·src + offset)² in the objective, or with `huber = Some(δ)` the
-/// pseudo-Huber weight·ρ_δ(r) of the same residual r (see [`pseudo_huber`]).
-#[derive(Debug, Clone)]
-pub(super) struct Quad {
-    pub(super) terms: Vec<(Src, f64)>,
-    pub(super) offset: f64,
-    pub(super) weight: f64,
-    pub(super) huber: Option<f64>,
-}
 
 /// The pseudo-Huber loss ρ_δ(r) = 2δ²(√(1 + (r/δ)²) − 1) and its first two derivatives.
 ///
@@ -164,7 +115,7 @@ fn slot(map: &mut HashMap<(usize, usize), usize>, pat: &mut Sparsity, r: usize, 
 }
 
 impl CollocationNlp {
-    pub(super) fn from_builder(b: OcpBuilder) -> Self {
+    pub(super) fn from_terms(b: Terms) -> Self {
         let map_jac: Vec<_> = b.maps.iter().map(|m| m.jacobian_pattern()).collect();
         let map_hess: Vec<_> = b.maps.iter().map(|m| m.hessian_pattern()).collect();
         let n_d = b.dims.n_d;
@@ -449,52 +400,11 @@ impl CollocationNlp {
         }
     }
 
-    // ----- layout accessors -----------------------------------------------------------
+    // ----- layout and values -----------------------------------------------------------
 
     /// Where every quantity lives.
     pub fn layout(&self) -> &Layout {
         &self.layout
-    }
-
-    /// Continuous states at node k.
-    pub fn xc_node(&self, k: usize) -> &[Src] {
-        self.layout.xc_node(k)
-    }
-
-    /// Discrete states at node k.
-    pub fn xd_node(&self, k: usize) -> &[Src] {
-        self.layout.xd_node(k)
-    }
-
-    /// State j of node k, x = (x_c, x_d).
-    pub fn node_state(&self, k: usize, j: usize) -> Src {
-        self.layout.node_state(k, j)
-    }
-
-    /// All states of node k, x = (x_c, x_d).
-    pub fn node_states(&self, k: usize) -> Vec<Src> {
-        self.layout.node_states(k)
-    }
-
-    /// Inputs of interval k.
-    pub fn input(&self, k: usize) -> &[Src] {
-        self.layout.input(k)
-    }
-
-    /// Parameters.
-    pub fn params(&self) -> &[Src] {
-        self.layout.params()
-    }
-
-    /// Process-noise variables of interval k, one per discrete state.
-    pub fn discrete_noise(&self, k: usize) -> &[usize] {
-        self.layout.discrete_noise(k)
-    }
-
-    /// The process noise of interval k on state s as a linear expression (see
-    /// `Layout::noise_terms`).
-    pub fn noise_terms(&self, k: usize, s: usize) -> Vec<(Src, f64)> {
-        self.layout.noise_terms(k, s)
     }
 
     /// The value of a source at the point x.

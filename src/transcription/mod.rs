@@ -16,12 +16,16 @@ mod builder;
 mod layout;
 mod model;
 mod simulate;
+mod spec;
+mod terms;
 
 pub use assembly::{pseudo_huber, CollocationNlp};
-pub use builder::{ElementId, Freedom, OcpBuilder, OcpSpec, QuadId, TranscriptionError};
+pub use builder::{OcpBuilder, TranscriptionError};
 pub use layout::Layout;
 pub use model::{CollocationModel, ModelDims, SharedMap};
 pub use simulate::{rk4_substeps, simulate, Trajectory};
+pub use spec::{Freedom, OcpSpec};
+pub use terms::{ElementId, QuadId};
 
 /// Where a local quantity comes from: an NLP variable, or a fixed value held as data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
