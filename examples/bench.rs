@@ -42,8 +42,13 @@ struct Args {
     instances: PathBuf,
     /// Sections to run (comma-separated): lbmpc, exmpc, mhe (the three together:
     /// defaults), scaling.
-    #[arg(long, value_delimiter = ',', default_value = "defaults,scaling")]
-    only: Vec<String>,
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "defaults,scaling",
+        value_name = "SECTIONS"
+    )]
+    only: Vec<Section>,
     /// Solves of each instance and start kind at the defaults.
     #[arg(long, default_value_t = 1)]
     repeat: usize,
@@ -76,6 +81,55 @@ struct Args {
     /// Where to write the JSON report.
     #[arg(long, default_value = "results/bench.json")]
     out: PathBuf,
+}
+
+/// A section of the benchmark, as `--only` names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Section {
+    /// lbmpc, exmpc and mhe together.
+    Defaults,
+    /// The LBMPC MPC on the run's instances.
+    Lbmpc,
+    /// The EXMPC MPC on the run's instances.
+    Exmpc,
+    /// The MHE of an identification run.
+    Mhe,
+    /// Scaling in N, d, M and n.
+    Scaling,
+}
+
+impl Section {
+    const ALL: [Section; 5] = [
+        Section::Defaults,
+        Section::Lbmpc,
+        Section::Exmpc,
+        Section::Mhe,
+        Section::Scaling,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            Section::Defaults => "defaults",
+            Section::Lbmpc => "lbmpc",
+            Section::Exmpc => "exmpc",
+            Section::Mhe => "mhe",
+            Section::Scaling => "scaling",
+        }
+    }
+}
+
+impl std::str::FromStr for Section {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|v| v.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|v| v.name()).collect();
+                format!("unknown section `{s}` (one of {})", names.join(", "))
+            })
+    }
 }
 
 /// One measured solve.
@@ -446,10 +500,10 @@ fn mhe_settings(args: &Args, horizon: usize) -> MheSettings {
     s
 }
 
-fn wants(args: &Args, section: &str) -> bool {
+fn wants(args: &Args, section: Section) -> bool {
     args.only
         .iter()
-        .any(|s| s == section || (s == "defaults" && section != "scaling"))
+        .any(|&s| s == section || (s == Section::Defaults && section != Section::Scaling))
 }
 
 fn defaults(
@@ -482,7 +536,7 @@ fn defaults(
     let mut rows = Vec::new();
     let started = Instant::now();
     let mut lb_warm = None;
-    if wants(args, "lbmpc") {
+    if wants(args, Section::Lbmpc) {
         let (c, w) = bench_instances(&lb, args.repeat, 1)?;
         rows.push(summarise("LBMPC MPC cold", &c));
         ctx.row(rows.last().expect("row"));
@@ -491,14 +545,14 @@ fn defaults(
         rows.push(s.clone());
         lb_warm = Some(s);
     }
-    if wants(args, "exmpc") {
+    if wants(args, Section::Exmpc) {
         let (c, w) = bench_instances(&ex, args.repeat, 3)?;
         rows.push(summarise("EXMPC cold (every 3rd)", &c));
         ctx.row(rows.last().expect("row"));
         rows.push(summarise("EXMPC warm", &w));
         ctx.row(rows.last().expect("row"));
     }
-    if !wants(args, "mhe") {
+    if !wants(args, Section::Mhe) {
         ctx.report
             .insert("defaults".into(), serde_json::to_value(&rows)?);
         return Ok((lb_warm, None));
@@ -738,14 +792,6 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
-    for s in &args.only {
-        if !["defaults", "lbmpc", "exmpc", "mhe", "scaling"].contains(&s.as_str()) {
-            return Err(format!(
-                "--only: unknown section `{s}` (lbmpc, exmpc, mhe, defaults, scaling)"
-            )
-            .into());
-        }
-    }
     if args.linear_solvers.is_empty() {
         return Err("--linear-solvers: name at least one".into());
     }
@@ -767,12 +813,15 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         println!("\n######## linear solver: {ls} ########");
         let mut ctx = Ctx::new(args.quick);
         let mut fleets = Vec::new();
-        if ["lbmpc", "exmpc", "mhe"].iter().any(|s| wants(args, s)) {
+        if [Section::Lbmpc, Section::Exmpc, Section::Mhe]
+            .into_iter()
+            .any(|s| wants(args, s))
+        {
             if let (Some(mpc), Some(mhe)) = defaults(args, &mut ctx)? {
                 fleets.push(("defaults (office5)", mpc, mhe));
             }
         }
-        if wants(args, "scaling") {
+        if wants(args, Section::Scaling) {
             if let Some((mpc, mhe)) = scaling(args, &mut ctx)? {
                 fleets.push(("n = 20", mpc, mhe));
             }

@@ -18,77 +18,58 @@
 
 use std::process::ExitCode;
 
+use clap::Parser;
+
 use lbmpc::mpc::{InstanceError, MpcInstance};
 use lbmpc::nlp::{
     check_derivatives, DerivativeTestOrder, FdSettings, LinearSolver, Nlp, OptionValue,
 };
 
+/// Solves one MPC problem instance written by a run (`--dump-instances`) or by hand, and
+/// prints the objective, status, iterations and the median wall time over R solves.
+#[derive(Debug, Parser)]
+#[command(
+    after_help = "Exit codes: 0 success (whatever Ipopt's status), 1 a failure while \
+    solving or checking, 2 bad input (flags, an unreadable, malformed or inconsistent \
+    instance file)."
+)]
 struct Args {
+    /// The instance file (docs/instances.md).
+    #[arg(value_name = "FILE.json")]
     file: String,
+    /// Solves to time; the median wall time over them is printed.
+    #[arg(long, value_name = "R", default_value_t = 1, value_parser = positive)]
     repeat: usize,
+    /// Start from the instance's recorded warm start (if any).
+    #[arg(long)]
     warm: bool,
+    /// Also check the NLP's derivatives at the starting point with our finite differences
+    /// and with Ipopt's derivative checker, and print the error counts.
+    #[arg(long = "check-derivatives")]
     check: bool,
-    options: Vec<(String, OptionValue)>,
+    /// Ipopt's linear solver, over the instance's own (and over an `--option
+    /// linear_solver=...`): `mumps`, or `rust-ldl`, this crate's LDLᵀ, whose work
+    /// (factorisations, regularised pivots, time) is printed too.
+    #[arg(long, value_name = "NAME")]
     linear_solver: Option<LinearSolver>,
+    /// An Ipopt option on top of the instance's own, NAME=VALUE with an integer, a number
+    /// or a string (repeatable), e.g. `--option print_level=5 --option
+    /// print_timing_statistics=yes`.
+    #[arg(long = "option", value_name = "NAME=VALUE", value_parser = OptionValue::parse_assignment)]
+    options: Vec<(String, OptionValue)>,
 }
 
-fn parse() -> Result<Args, String> {
-    let mut it = std::env::args().skip(1);
-    let mut a = Args {
-        file: String::new(),
-        repeat: 1,
-        warm: false,
-        check: false,
-        options: Vec::new(),
-        linear_solver: None,
-    };
-    while let Some(arg) = it.next() {
-        match arg.as_str() {
-            "--repeat" => {
-                let v = it.next().ok_or("--repeat needs a number")?;
-                a.repeat = v
-                    .parse()
-                    .ok()
-                    .filter(|&r: &usize| r > 0)
-                    .ok_or(format!("--repeat: `{v}` is not a positive integer"))?;
-            }
-            "--warm" => a.warm = true,
-            "--check-derivatives" => a.check = true,
-            "--option" => {
-                let v = it.next().ok_or("--option needs NAME=VALUE")?;
-                a.options
-                    .push(OptionValue::parse_assignment(&v).map_err(|e| format!("--option: {e}"))?);
-            }
-            "--linear-solver" => {
-                let v = it.next().ok_or("--linear-solver needs a name")?;
-                a.linear_solver = Some(v.parse().map_err(|e| format!("--linear-solver: {e}"))?);
-            }
-            "-h" | "--help" => return Err(String::new()),
-            s if s.starts_with('-') => return Err(format!("unknown option `{s}`")),
-            s if a.file.is_empty() => a.file = s.to_string(),
-            s => return Err(format!("unexpected argument `{s}`")),
-        }
-    }
-    if a.file.is_empty() {
-        return Err("missing the instance file".into());
-    }
-    Ok(a)
+/// `--repeat`'s value: a positive integer.
+fn positive(v: &str) -> Result<usize, String> {
+    v.parse()
+        .ok()
+        .filter(|&r: &usize| r > 0)
+        .ok_or(format!("`{v}` is not a positive integer"))
 }
 
 fn main() -> ExitCode {
-    let args = match parse() {
-        Ok(a) => a,
-        Err(e) => {
-            if !e.is_empty() {
-                eprintln!("error: {e}");
-            }
-            eprintln!(
-                "usage: solve_instance FILE.json [--repeat R] [--warm] [--check-derivatives] \
-                 [--linear-solver mumps|rust-ldl] [--option NAME=VALUE]..."
-            );
-            return ExitCode::from(2);
-        }
-    };
+    // Bad flags: clap's message naming the flag, exit code 2.
+    let args = Args::parse();
     let inst = match MpcInstance::read(&args.file) {
         Ok(mut i) => {
             i.settings.ipopt.set_all(&args.options);

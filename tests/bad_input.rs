@@ -700,8 +700,16 @@ fn unknown_options_and_bad_values_exit_with_2() {
             &["--offline-passes", "0"],
             &["--offline-passes", "'0'", "1..=20"],
         ),
-        ("solve_instance", &["--foo"], &["unknown option `--foo`"]),
-        ("solve_instance", &[], &["missing the instance file"]),
+        (
+            "solve_instance",
+            &["--foo"],
+            &["unexpected argument '--foo'"],
+        ),
+        (
+            "solve_instance",
+            &[],
+            &["required arguments were not provided", "<FILE.json>"],
+        ),
         (
             "solve_instance",
             &["/nonexistent/instance.json"],
@@ -710,7 +718,17 @@ fn unknown_options_and_bad_values_exit_with_2() {
         (
             "solve_instance",
             &["x.json", "--repeat", "0"],
-            &["--repeat", "`0`"],
+            &["--repeat", "`0` is not a positive integer"],
+        ),
+        (
+            "solve_instance",
+            &["x.json", "--linear-solver", "bogus"],
+            &["--linear-solver", "unknown linear solver `bogus`"],
+        ),
+        (
+            "bench",
+            &["--instances", "/nonexistent", "--only", "lbmpc,bogus"],
+            &["--only", "unknown section `bogus`", "lbmpc, exmpc, mhe"],
         ),
         (
             "transcription_report",
