@@ -624,7 +624,10 @@ fn scaling(
     let mut pts = Vec::new();
     let mut pts_it = Vec::new();
     for &n_h in horizons {
-        let (c, w) = run(inst.settings.clone().horizon(n_h))?;
+        let (c, w) = run(MpcSettings {
+            horizon: n_h,
+            ..inst.settings.clone()
+        })?;
         let (sc, sw) = (
             summarise(&format!("MPC N={n_h} cold"), &c),
             summarise(&format!("MPC N={n_h} warm"), &w),
@@ -643,7 +646,10 @@ fn scaling(
 
     let mut rows = Vec::new();
     for d in 1..=5 {
-        let (c, w) = run(inst.settings.clone().degree(d))?;
+        let (c, w) = run(MpcSettings {
+            degree: d,
+            ..inst.settings.clone()
+        })?;
         let (sc, sw) = (
             summarise(&format!("MPC d={d} cold"), &c),
             summarise(&format!("MPC d={d} warm"), &w),

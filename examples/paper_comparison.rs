@@ -55,6 +55,7 @@ use lbmpc::experiment::{
 use lbmpc::identification::BmsLog;
 use lbmpc::mhe::{MheDefences, MheSettings};
 use lbmpc::model::MapForm;
+use lbmpc::mpc::MpcSettings;
 use lbmpc::nlp::LinearSolver;
 
 /// Compare supervisory HVAC controllers on the paper's experiment.
@@ -527,7 +528,10 @@ fn main() -> ExitCode {
         ..ExperimentHooks::default()
     };
     if let Some(b) = args.lbmpc_backoff {
-        let settings = LbmpcController::default_settings().comfort_backoff(b);
+        let settings = MpcSettings {
+            comfort_backoff_k: b,
+            ..LbmpcController::default_settings()
+        };
         hooks.registry.register_using_handoff(
             "lbmpc",
             Box::new(move |s: &ControllerSetup<'_>| {
@@ -571,7 +575,10 @@ fn main() -> ExitCode {
     };
     hooks.identification = Some(Box::new(MheIdentification {
         form,
-        settings: MheSettings::default().defences(defences),
+        settings: MheSettings {
+            defences,
+            ..MheSettings::default()
+        },
         offline,
     }));
     let clock = Instant::now();

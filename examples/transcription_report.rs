@@ -85,7 +85,11 @@ fn main() -> ExitCode {
 }
 
 fn run(horizon: usize, degree: usize) -> Result<(), Box<dyn std::error::Error>> {
-    let settings = MpcSettings::default().horizon(horizon).degree(degree);
+    let settings = MpcSettings {
+        horizon,
+        degree,
+        ..MpcSettings::default()
+    };
     let b = Building::office5();
     println!(
         "office5 MPC, N = {}, d = {}\n",

@@ -35,7 +35,10 @@ fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
             horizon: 6,
             ..MheSettings::default()
         },
-        mpc: MpcSettings::default().horizon(horizon),
+        mpc: MpcSettings {
+            horizon,
+            ..MpcSettings::default()
+        },
         identification: Identification {
             samples: 6,
             ..Identification::default()
@@ -105,8 +108,14 @@ fn an_rbc_identification_learns_its_trust_region_from_the_inputs_it_applied() {
     let horizon = 6;
     let samples = 8;
     let settings = AdaptiveSettings {
-        mhe: MheSettings::default().horizon(4),
-        mpc: MpcSettings::learned().horizon(horizon),
+        mhe: MheSettings {
+            horizon: 4,
+            ..MheSettings::default()
+        },
+        mpc: MpcSettings {
+            horizon,
+            ..MpcSettings::learned()
+        },
         identification: Identification {
             samples,
             excitation: Excitation::Rbc,
@@ -186,7 +195,10 @@ fn bad_input_to_the_controller_is_a_clear_error() {
 
     // MPC bounds that miss the multisine's range entirely leave no admissible input.
     let e = ctl
-        .with_mpc_settings(MpcSettings::learned().t_cs_bounds(25.0, 30.0))
+        .with_mpc_settings(MpcSettings {
+            t_cs_bounds_c: (25.0, 30.0),
+            ..MpcSettings::learned()
+        })
         .err()
         .unwrap();
     assert!(

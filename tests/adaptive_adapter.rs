@@ -12,6 +12,7 @@ use lbmpc::experiment::{
 use lbmpc::identification::reference_params;
 use lbmpc::mhe::MheSettings;
 use lbmpc::model::{LearnedModel, LearnedModelSpec};
+use lbmpc::mpc::MpcSettings;
 use lbmpc::plant::{PlantMeasurement, Simulator, SimulatorConfig};
 use lbmpc::weather::{Calendar, Weather};
 
@@ -36,7 +37,10 @@ fn the_experiment_adapter_and_the_controller_give_identical_setpoints() {
     )
     .unwrap();
     let settings = AdaptiveSettings {
-        mhe: MheSettings::default().horizon(12),
+        mhe: MheSettings {
+            horizon: 12,
+            ..MheSettings::default()
+        },
         identification: Identification {
             samples: IDENTIFICATION,
             ..Identification::default()
@@ -47,7 +51,10 @@ fn the_experiment_adapter_and_the_controller_give_identical_setpoints() {
         LearnedModel::new(LearnedModelSpec::from_building(&building, settings.form)).unwrap();
     let p0 = reference_params(&model, &building).unwrap();
     let handoff = AdaptiveController::from_parts(model, settings, p0, 1).unwrap();
-    let mpc = LbmpcController::default_settings().horizon(HORIZON);
+    let mpc = MpcSettings {
+        horizon: HORIZON,
+        ..LbmpcController::default_settings()
+    };
     let forecast = Forecast::new(&env, t0, 300.0, SAMPLES + HORIZON + 1);
 
     // Through the adapter, in the experiment's closed loop.

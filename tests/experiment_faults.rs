@@ -41,9 +41,11 @@ impl PreControl for ReferenceHandoff {
         let model =
             LearnedModel::new(LearnedModelSpec::from_building(building, MapForm::Bounded)).unwrap();
         let p0 = reference_params(&model, building).unwrap();
-        let settings = MheSettings::default()
-            .horizon(12)
-            .defences(MheDefences::recommended());
+        let settings = MheSettings {
+            horizon: 12,
+            defences: MheDefences::recommended(),
+            ..MheSettings::default()
+        };
         let settings = AdaptiveSettings {
             mhe: settings,
             ..AdaptiveSettings::default()
@@ -63,10 +65,13 @@ fn run(name: &str, faults: FaultConfig) -> Summary {
     registry.register(
         "lbmpc",
         Box::new(|s: &ControllerSetup<'_>| {
-            Ok(
-                Box::new(LbmpcController::new(s, MpcSettings::default().horizon(24))?)
-                    as Box<dyn SupervisoryController>,
-            )
+            Ok(Box::new(LbmpcController::new(
+                s,
+                MpcSettings {
+                    horizon: 24,
+                    ..MpcSettings::default()
+                },
+            )?) as Box<dyn SupervisoryController>)
         }),
     );
     let cfg = ExperimentConfig {

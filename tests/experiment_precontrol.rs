@@ -166,7 +166,10 @@ fn the_identification_phase_without_estimates_drives_the_plant_identically() {
             drive_only,
         };
         let mut phase = MheIdentification {
-            settings: MheSettings::default().horizon(6),
+            settings: MheSettings {
+                horizon: 6,
+                ..MheSettings::default()
+            },
             ..MheIdentification::default()
         };
         let out = phase.run(&mut sim, &env, &span, &mut Silent).unwrap();

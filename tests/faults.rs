@@ -249,9 +249,11 @@ fn running_mhe(settings: MheSettings, samples: usize) -> (MovingHorizonEstimator
 
 #[test]
 fn the_guard_rejects_a_diverging_update_and_failures_restore_the_checkpoint() {
-    let settings = MheSettings::default()
-        .horizon(6)
-        .defences(MheDefences::recommended());
+    let settings = MheSettings {
+        horizon: 6,
+        defences: MheDefences::recommended(),
+        ..MheSettings::default()
+    };
     let (mut mhe, p_ref) = running_mhe(settings, 10);
     let model = mhe.model().clone();
     let p_now = mhe.params().to_vec();

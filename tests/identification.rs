@@ -143,7 +143,10 @@ fn on_the_learned_model_itself_the_mhe_reaches_0_2_k_in_two_days_and_finds_the_c
     let excitation = Multisine::new(5, 11);
     let p0 = model.random_params(1);
     let p_true = reference_params(&model, &Building::office5()).expect("reference");
-    let settings = MheSettings::default().horizon(48);
+    let settings = MheSettings {
+        horizon: 48,
+        ..MheSettings::default()
+    };
     let mut mhe = MovingHorizonEstimator::new(model.clone(), settings, p0).expect("mhe");
     let run = run_identification(
         &mut plant,

@@ -10,7 +10,15 @@ use lbmpc::model::MapForm;
 fn estimator(horizon: usize, seed: u64) -> MovingHorizonEstimator {
     let model = mhe_support::office5_model(MapForm::Bounded);
     let p0 = model.random_params(seed);
-    MovingHorizonEstimator::new(model, MheSettings::default().horizon(horizon), p0).expect("valid")
+    MovingHorizonEstimator::new(
+        model,
+        MheSettings {
+            horizon,
+            ..MheSettings::default()
+        },
+        p0,
+    )
+    .expect("valid")
 }
 
 #[test]
@@ -63,7 +71,10 @@ fn bad_inputs_are_errors_not_panics() {
     assert!(matches!(
         MovingHorizonEstimator::new(
             model.clone(),
-            MheSettings::default().horizon(0),
+            MheSettings {
+                horizon: 0,
+                ..MheSettings::default()
+            },
             model.random_params(0)
         ),
         Err(MheError::Settings(_))

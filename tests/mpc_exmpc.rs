@@ -192,7 +192,10 @@ fn an_instance_written_read_back_and_solved_gives_the_same_objective() {
     let site = Site::office5();
     let t_k = Calendar::t_s_of_date(6, 5).unwrap() + 14.0 * 3600.0;
     let (sim, u_prev) = plant_under_rbc(&site, t_k);
-    let settings = MpcSettings::default().horizon(12);
+    let settings = MpcSettings {
+        horizon: 12,
+        ..MpcSettings::default()
+    };
     let f = site.forecast(t_k, 12);
     let input = MpcInput {
         xc: sim.state(),
@@ -247,7 +250,14 @@ fn a_failed_solve_falls_back_to_the_shifted_plan_then_reports_no_plan() {
     let t_k = Calendar::t_s_of_date(6, 5).unwrap() + 10.0 * 3600.0;
     let (mut sim, u_prev) = plant_under_rbc(&site, t_k);
     let model = Arc::new(PlantModel::new(site.params.clone()));
-    let mut mpc = EconomicMpc::new(model, MpcSettings::default().horizon(4)).unwrap();
+    let mut mpc = EconomicMpc::new(
+        model,
+        MpcSettings {
+            horizon: 4,
+            ..MpcSettings::default()
+        },
+    )
+    .unwrap();
     let f = site.forecast(t_k, 4);
     let input = MpcInput {
         xc: sim.state(),
@@ -310,7 +320,14 @@ fn from_far_outside_the_band_the_problem_stays_solvable_and_recovers_comfort() {
         x[l.t_a(i)] = 30.0;
     }
     let model = Arc::new(PlantModel::new(site.params.clone()));
-    let mut mpc = EconomicMpc::new(model, MpcSettings::default().horizon(24)).unwrap();
+    let mut mpc = EconomicMpc::new(
+        model,
+        MpcSettings {
+            horizon: 24,
+            ..MpcSettings::default()
+        },
+    )
+    .unwrap();
     let f = site.forecast(t_k, 24);
     let step = mpc
         .step(&MpcInput {
@@ -342,9 +359,19 @@ fn warm_starts_take_fewer_iterations_than_cold_over_24_samples() {
     let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 7.0 * 3600.0;
     let (mut sim, mut u) = plant_under_rbc(&site, t0);
     let model = Arc::new(PlantModel::new(site.params.clone()));
-    let settings = MpcSettings::default().horizon(12);
+    let settings = MpcSettings {
+        horizon: 12,
+        ..MpcSettings::default()
+    };
     let mut warm = EconomicMpc::new(model.clone(), settings.clone()).unwrap();
-    let mut cold = EconomicMpc::new(model, settings.warm_start(false)).unwrap();
+    let mut cold = EconomicMpc::new(
+        model,
+        MpcSettings {
+            warm_start: false,
+            ..settings
+        },
+    )
+    .unwrap();
     let (mut it_warm, mut it_cold) = (Vec::new(), Vec::new());
     for k in 0..24 {
         let f = site.forecast(t0 + 300.0 * k as f64, 12);

@@ -33,9 +33,11 @@ impl ReferenceLbmpc {
         let model =
             LearnedModel::new(LearnedModelSpec::from_building(building, MapForm::Bounded)).unwrap();
         let params = reference_params(&model, building).unwrap();
-        let settings = MpcSettings::default()
-            .t_cs_bounds(11.0, 24.0)
-            .t_zs_bounds(14.0, 26.0);
+        let settings = MpcSettings {
+            t_cs_bounds_c: (11.0, 24.0),
+            t_zs_bounds_c: (14.0, 26.0),
+            ..MpcSettings::default()
+        };
         let mpc = EconomicMpc::new(Arc::new(model.clone()), settings).unwrap();
         Self {
             rbc: RbcController::new(RbcKind::Paper, building.zones.len()),

@@ -20,7 +20,13 @@ fn validate_names_the_bad_setting() {
     assert!(MpcSettings::default().validate().is_ok());
     assert!(MpcSettings::learned().validate().is_ok());
     let cases = [
-        (MpcSettings::default().horizon(0), "horizon"),
+        (
+            MpcSettings {
+                horizon: 0,
+                ..MpcSettings::default()
+            },
+            "horizon",
+        ),
         (
             MpcSettings {
                 degree: 6,
@@ -42,17 +48,32 @@ fn validate_names_the_bad_setting() {
             },
             "dt_s",
         ),
-        (MpcSettings::default().slack_weight(-1.0), "rho_kwh_per_k"),
         (
-            MpcSettings::default().comfort_backoff(f64::INFINITY),
+            MpcSettings {
+                rho_kwh_per_k: -1.0,
+                ..MpcSettings::default()
+            },
+            "rho_kwh_per_k",
+        ),
+        (
+            MpcSettings {
+                comfort_backoff_k: f64::INFINITY,
+                ..MpcSettings::default()
+            },
             "comfort_backoff_k",
         ),
         (
-            MpcSettings::default().t_cs_bounds(24.0, 11.0),
+            MpcSettings {
+                t_cs_bounds_c: (24.0, 11.0),
+                ..MpcSettings::default()
+            },
             "t_cs_bounds_c",
         ),
         (
-            MpcSettings::default().t_zs_bounds(14.0, f64::NAN),
+            MpcSettings {
+                t_zs_bounds_c: (14.0, f64::NAN),
+                ..MpcSettings::default()
+            },
             "t_zs_bounds_c",
         ),
     ];
@@ -68,17 +89,28 @@ fn a_shape_change_is_an_error_and_a_bounds_change_is_not() {
     let building = Building::office5();
     let model =
         LearnedModel::new(LearnedModelSpec::from_building(&building, MapForm::Bounded)).unwrap();
-    let settings = MpcSettings::learned().horizon(6);
+    let settings = MpcSettings {
+        horizon: 6,
+        ..MpcSettings::learned()
+    };
     let e = EconomicMpc::new(
         Arc::new(model.clone()),
-        settings.clone().t_cs_bounds(30.0, 11.0),
+        MpcSettings {
+            t_cs_bounds_c: (30.0, 11.0),
+            ..settings.clone()
+        },
     )
     .err()
     .expect("inverted bounds are refused at build");
     assert_eq!(field_of(&e), "t_cs_bounds_c");
 
     let mut mpc = EconomicMpc::new(Arc::new(model), settings.clone()).unwrap();
-    let e = mpc.set_settings(settings.clone().horizon(12)).unwrap_err();
+    let e = mpc
+        .set_settings(MpcSettings {
+            horizon: 12,
+            ..settings.clone()
+        })
+        .unwrap_err();
     match &e {
         MpcError::ShapeChange { built, asked } => {
             assert_eq!(*built, (6, 4, 1));
@@ -92,11 +124,17 @@ fn a_shape_change_is_an_error_and_a_bounds_change_is_not() {
         "a refused change leaves the settings"
     );
     let e = mpc
-        .set_settings(settings.clone().slack_weight(f64::NAN))
+        .set_settings(MpcSettings {
+            rho_kwh_per_k: f64::NAN,
+            ..settings.clone()
+        })
         .unwrap_err();
     assert_eq!(field_of(&e), "rho_kwh_per_k");
 
-    let narrowed = settings.t_cs_bounds(12.0, 20.0);
+    let narrowed = MpcSettings {
+        t_cs_bounds_c: (12.0, 20.0),
+        ..settings
+    };
     mpc.set_settings(narrowed.clone()).unwrap();
     assert_eq!(mpc.settings(), &narrowed);
 }

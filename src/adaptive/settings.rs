@@ -27,7 +27,10 @@ impl Default for AdaptiveSettings {
         Self {
             form: MapForm::Bounded,
             mhe: MheSettings::default(),
-            mpc: MpcSettings::learned().comfort_backoff(MpcSettings::LEARNED_COMFORT_BACKOFF_K),
+            mpc: MpcSettings {
+                comfort_backoff_k: MpcSettings::LEARNED_COMFORT_BACKOFF_K,
+                ..MpcSettings::learned()
+            },
             identification: Identification::default(),
         }
     }

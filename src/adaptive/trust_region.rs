@@ -65,9 +65,10 @@ impl InputRange {
         };
         let (cs_lo, cs_hi) = cut("T_cs", mpc.t_cs_bounds_c, self.t_cs_c)?;
         let (zs_lo, zs_hi) = cut("T_zs", mpc.t_zs_bounds_c, self.t_zs_c)?;
-        Ok(mpc
-            .clone()
-            .t_cs_bounds(cs_lo, cs_hi)
-            .t_zs_bounds(zs_lo, zs_hi))
+        Ok(MpcSettings {
+            t_cs_bounds_c: (cs_lo, cs_hi),
+            t_zs_bounds_c: (zs_lo, zs_hi),
+            ..mpc.clone()
+        })
     }
 }

@@ -1,4 +1,6 @@
-//! Typed settings of the moving horizon estimator (docs/design.md §7), with a builder.
+//! Typed settings of the moving horizon estimator (docs/design.md §7): public fields, set
+//! with struct-update syntax (`MheSettings { horizon: 12, ..MheSettings::default() }`) and
+//! checked by `validate`.
 //!
 //! # Tuning (the defaults)
 //!
@@ -149,81 +151,6 @@ pub enum SettingsError {
 }
 
 impl MheSettings {
-    /// Starts from the defaults.
-    pub fn builder() -> Self {
-        Self::default()
-    }
-    /// Sets the window length M.
-    pub fn horizon(mut self, m: usize) -> Self {
-        self.horizon = m;
-        self
-    }
-    /// Sets the collocation degree d.
-    pub fn degree(mut self, d: usize) -> Self {
-        self.degree = d;
-        self
-    }
-    /// Sets the sample time Δt in seconds.
-    pub fn dt_s(mut self, dt_s: f64) -> Self {
-        self.dt_s = dt_s;
-        self
-    }
-    /// Sets the measurement weights Pv.
-    pub fn measurement_weights(mut self, pv: StateWeights) -> Self {
-        self.pv = pv;
-        self
-    }
-    /// Sets the arrival-cost weights Px.
-    pub fn arrival_weights(mut self, px: StateWeights) -> Self {
-        self.px = px;
-        self
-    }
-    /// Sets the process-noise weights Pw.
-    pub fn noise_weights(mut self, pw: StateWeights) -> Self {
-        self.pw = pw;
-        self
-    }
-    /// Sets the parameter-regularisation weights Pp.
-    pub fn param_weights(mut self, pp: GroupValues) -> Self {
-        self.pp = pp;
-        self
-    }
-    /// Sets the floors of the relative parameter scale.
-    pub fn param_floors(mut self, floors: GroupValues) -> Self {
-        self.param_floor = floors;
-        self
-    }
-    /// Turns warm starts on or off.
-    pub fn warm_start(mut self, on: bool) -> Self {
-        self.warm_start = on;
-        self
-    }
-    /// Sets the warm-start barrier parameter.
-    pub fn warm_mu_init(mut self, mu: f64) -> Self {
-        self.warm_mu_init = mu;
-        self
-    }
-    /// Sets a wall-clock deadline per solve.
-    pub fn deadline(mut self, d: Option<Duration>) -> Self {
-        self.deadline = d;
-        self
-    }
-    /// Replaces the Ipopt options.
-    pub fn ipopt(mut self, options: IpoptOptions) -> Self {
-        self.ipopt = options;
-        self
-    }
-    /// Replaces the options set on top of `ipopt` for cold solves.
-    pub fn cold_ipopt(mut self, options: Vec<(String, OptionValue)>) -> Self {
-        self.cold_ipopt = options;
-        self
-    }
-    /// Replaces the defences.
-    pub fn defences(mut self, defences: MheDefences) -> Self {
-        self.defences = defences;
-        self
-    }
-
     /// The Ipopt options of one solve: `ipopt`, with `warm_mu_init` for a warm start and
     /// `cold_ipopt` on top for a cold one.
     pub fn solve_options(&self, warm: bool) -> IpoptOptions {
@@ -319,7 +246,10 @@ mod tests {
         for o in [&cold, &warm] {
             assert_eq!(o.get("acceptable_iter"), Some(&OptionValue::Int(5)));
         }
-        let none = MheSettings::builder().cold_ipopt(Vec::new());
+        let none = MheSettings {
+            cold_ipopt: Vec::new(),
+            ..MheSettings::default()
+        };
         assert_eq!(none.solve_options(false).get("mumps_scaling"), None);
     }
 }

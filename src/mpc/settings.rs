@@ -1,4 +1,6 @@
-//! Typed settings of the economic MPC (docs/design.md §8), with a builder.
+//! Typed settings of the economic MPC (docs/design.md §8): public fields, set with
+//! struct-update syntax (`MpcSettings { horizon: 12, ..MpcSettings::default() }`) and
+//! checked by `validate`.
 
 use std::time::Duration;
 
@@ -175,75 +177,9 @@ impl MpcSettings {
         }
     }
 
-    /// Starts from the defaults.
-    pub fn builder() -> Self {
-        Self::default()
-    }
-    /// Sets the horizon N.
-    pub fn horizon(mut self, n: usize) -> Self {
-        self.horizon = n;
-        self
-    }
-    /// Sets the collocation degree d.
-    pub fn degree(mut self, d: usize) -> Self {
-        self.degree = d;
-        self
-    }
-    /// Sets the collocation elements per sample.
-    pub fn elements_per_sample(mut self, s: usize) -> Self {
-        self.elements_per_sample = s;
-        self
-    }
-    /// Sets the input-move weight R.
-    pub fn move_weight(mut self, r_kwh_per_k2: f64) -> Self {
-        self.r_kwh_per_k2 = r_kwh_per_k2;
-        self
-    }
-    /// Sets the comfort-slack weight ρ.
-    pub fn slack_weight(mut self, rho_kwh_per_k: f64) -> Self {
-        self.rho_kwh_per_k = rho_kwh_per_k;
-        self
-    }
-    /// Sets the T_cs bounds (e.g. the identification data's range for LBMPC).
-    pub fn t_cs_bounds(mut self, lo_c: f64, hi_c: f64) -> Self {
-        self.t_cs_bounds_c = (lo_c, hi_c);
-        self
-    }
-    /// Sets the T_zs bounds.
-    pub fn t_zs_bounds(mut self, lo_c: f64, hi_c: f64) -> Self {
-        self.t_zs_bounds_c = (lo_c, hi_c);
-        self
-    }
-    /// Turns warm starts on or off.
-    pub fn warm_start(mut self, on: bool) -> Self {
-        self.warm_start = on;
-        self
-    }
-    /// Turns the re-simulation of warm starts on or off.
-    pub fn warm_resimulate(mut self, on: bool) -> Self {
-        self.warm_resimulate = on;
-        self
-    }
-    /// Sets a wall-clock deadline per solve.
-    pub fn deadline(mut self, d: Option<Duration>) -> Self {
-        self.deadline = d;
-        self
-    }
-    /// Sets the comfort back-off b in K (see [`MpcSettings::comfort_backoff_k`]).
-    pub fn comfort_backoff(mut self, b_k: f64) -> Self {
-        self.comfort_backoff_k = b_k;
-        self
-    }
-
     /// The band the MPC plans against for the true band `(lo, hi)` in °C.
     pub fn planned_band(&self, (lo, hi): (f64, f64)) -> (f64, f64) {
         let b = self.comfort_backoff_k.min(0.5 * (hi - lo)).max(0.0);
         (lo + b, hi - b)
-    }
-
-    /// Replaces the Ipopt options.
-    pub fn ipopt(mut self, options: IpoptOptions) -> Self {
-        self.ipopt = options;
-        self
     }
 }

@@ -64,7 +64,10 @@ pub fn plant_instance(horizon: usize) -> MpcInstance {
     let f = forecast(horizon, d);
     let mut u_prev = vec![18.0];
     u_prev.extend(vec![12.0; n]);
-    let settings = MpcSettings::default().horizon(horizon);
+    let settings = MpcSettings {
+        horizon,
+        ..MpcSettings::default()
+    };
     let input = MpcInput {
         xc: &xc,
         xd: &[],
@@ -90,7 +93,10 @@ pub fn learned_instance(horizon: usize) -> MpcInstance {
     let f = forecast(horizon, d);
     let mut u_prev = vec![18.0];
     u_prev.extend(vec![12.0; n]);
-    let settings = MpcSettings::default().horizon(horizon);
+    let settings = MpcSettings {
+        horizon,
+        ..MpcSettings::default()
+    };
     let input = MpcInput {
         xc: &xc,
         xd: &xd,
