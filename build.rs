@@ -20,11 +20,20 @@ fn main() {
     println!("cargo:rustc-env=LBMPC_GIT_COMMIT={commit}");
     println!("cargo:rustc-env=LBMPC_GIT_DIRTY={dirty}");
     println!("cargo:rustc-env=LBMPC_IPOPT_VERSION={ipopt}");
-    if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
-        println!("cargo:rerun-if-changed={dir}/HEAD");
-        println!("cargo:rerun-if-changed={dir}/index");
-        if let Some(head_ref) = git(&["symbolic-ref", "-q", "HEAD"]) {
-            println!("cargo:rerun-if-changed={dir}/{head_ref}");
+    // Watch what moves HEAD: the HEAD file, the index, the branch's ref and packed-refs.
+    // `--git-path` resolves each where it lives (a worktree keeps HEAD and its index in
+    // its own git directory but refs in the common one); a path that does not exist is
+    // not watched, since cargo would then rerun this script on every build.
+    let head_ref = git(&["symbolic-ref", "-q", "HEAD"]);
+    let watched = ["HEAD", "index", "packed-refs"]
+        .into_iter()
+        .map(str::to_string)
+        .chain(head_ref);
+    for name in watched {
+        if let Some(path) = git(&["rev-parse", "--git-path", &name]) {
+            if std::path::Path::new(&path).exists() {
+                println!("cargo:rerun-if-changed={path}");
+            }
         }
     }
     // Edits to the library mark the build dirty even before they are staged (cargo

@@ -36,7 +36,10 @@ fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
             horizon: 6,
             ..MheSettings::default()
         },
-        mpc: MpcSettings::default().horizon(horizon),
+        mpc: MpcSettings {
+            horizon,
+            ..MpcSettings::default()
+        },
         identification: Identification {
             samples: 6,
             ..Identification::default()
@@ -106,8 +109,14 @@ fn an_rbc_identification_learns_its_trust_region_from_the_inputs_it_applied() {
     let horizon = 6;
     let samples = 8;
     let settings = AdaptiveSettings {
-        mhe: MheSettings::default().horizon(4),
-        mpc: MpcSettings::learned().horizon(horizon),
+        mhe: MheSettings {
+            horizon: 4,
+            ..MheSettings::default()
+        },
+        mpc: MpcSettings {
+            horizon,
+            ..MpcSettings::learned()
+        },
         identification: Identification {
             samples,
             excitation: Excitation::Rbc,
@@ -187,7 +196,10 @@ fn bad_input_to_the_controller_is_a_clear_error() {
 
     // MPC bounds that miss the multisine's range entirely leave no admissible input.
     let e = ctl
-        .with_mpc_settings(MpcSettings::learned().t_cs_bounds(25.0, 30.0))
+        .with_mpc_settings(MpcSettings {
+            t_cs_bounds_c: (25.0, 30.0),
+            ..MpcSettings::learned()
+        })
         .err()
         .unwrap();
     assert!(
@@ -204,7 +216,10 @@ fn bad_input_to_the_controller_is_a_clear_error() {
 fn a_restored_controller_keeps_the_rbc_dwell() {
     let building = Building::office5();
     let settings = AdaptiveSettings {
-        mhe: MheSettings::default().horizon(4),
+        mhe: MheSettings {
+            horizon: 4,
+            ..MheSettings::default()
+        },
         identification: Identification {
             samples: 4,
             excitation: Excitation::Rbc,
@@ -242,4 +257,22 @@ fn a_restored_controller_keeps_the_rbc_dwell() {
     let b = restored.step(&sample(2, 24.5), &forecast).unwrap().u;
     assert_eq!(a, b);
     assert_eq!(a[1], 12.0, "disengaged after the dwell: {a:?}");
+}
+
+#[test]
+fn a_warm_start_saved_in_the_old_shape_still_reads_and_writes_the_same() {
+    // The JSON a saved MPC state held before `nlp::WarmStart` itself became serialisable
+    // (it was copied into a look-alike struct): same keys, same order.
+    let old = r#"{"warm":{"x":[1.0,2.5],"lambda":[-0.5],"z_lower":[0.0,0.25],"z_upper":[0.125,0.0]},"unshifted":true,"plan":[[13.0,20.0]],"plan_age":2}"#;
+    let snapshot: lbmpc::mpc::MpcSnapshot = serde_json::from_str(old).unwrap();
+    assert_eq!(
+        snapshot.warm,
+        Some(lbmpc::nlp::WarmStart {
+            x: vec![1.0, 2.5],
+            lambda: vec![-0.5],
+            z_lower: vec![0.0, 0.25],
+            z_upper: vec![0.125, 0.0],
+        })
+    );
+    assert_eq!(serde_json::to_string(&snapshot).unwrap(), old);
 }

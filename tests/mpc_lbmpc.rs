@@ -10,7 +10,7 @@ use lbmpc::building::Building;
 use lbmpc::controller::RbcKind;
 use lbmpc::experiment::{
     run_experiment, ControllerError, ControllerRegistry, ControllerSetup, Decision,
-    ExperimentConfig, ExperimentHooks, RbcController, SampleContext, SolveStats,
+    ExperimentConfig, ExperimentHooks, RbcController, SampleContext, SolveReport,
     SupervisoryController,
 };
 use lbmpc::identification::reference_params;
@@ -33,9 +33,11 @@ impl ReferenceLbmpc {
         let model =
             LearnedModel::new(LearnedModelSpec::from_building(building, MapForm::Bounded)).unwrap();
         let params = reference_params(&model, building).unwrap();
-        let settings = MpcSettings::default()
-            .t_cs_bounds(11.0, 24.0)
-            .t_zs_bounds(14.0, 26.0);
+        let settings = MpcSettings {
+            t_cs_bounds_c: (11.0, 24.0),
+            t_zs_bounds_c: (14.0, 26.0),
+            ..MpcSettings::default()
+        };
         let mpc = EconomicMpc::new(Arc::new(model.clone()), settings).unwrap();
         Self {
             rbc: RbcController::new(RbcKind::Paper, building.zones.len()),
@@ -83,7 +85,7 @@ impl SupervisoryController for ReferenceLbmpc {
                 inst.write(dir.join("lbmpc.json")).unwrap();
             }
         }
-        let stats = SolveStats {
+        let stats = SolveReport {
             wall_ms: step.wall_time.as_secs_f64() * 1e3,
             iterations: step.iterations,
             status: format!("{:?}", step.status),
@@ -175,7 +177,7 @@ fn lbmpc_with_reference_parameters_beats_the_rbc_over_a_day_and_its_instance_che
     let b = nlp.bounds();
     let mut occupied_limit = false;
     for l in 1..=48 {
-        let Src::Var(sc) = nlp.xd_node(l)[0] else {
+        let Src::Var(sc) = nlp.layout().xd_node(l)[0] else {
             panic!("T_sc at node {l} is not a variable")
         };
         let t_sc = sol.x[sc];
@@ -185,7 +187,7 @@ fn lbmpc_with_reference_parameters_beats_the_rbc_over_a_day_and_its_instance_che
             "{l}"
         );
         occupied_limit |= b.x_upper[sc] == 20.0;
-        for &src in &nlp.xd_node(l)[1..] {
+        for &src in &nlp.layout().xd_node(l)[1..] {
             let t_sh = nlp.value(src, &sol.x);
             assert!(
                 t_sh >= t_sc && t_sh <= inst.settings.t_sh_max_c + 1e-6,

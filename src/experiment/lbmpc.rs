@@ -8,7 +8,7 @@ use super::mpc_controller::{fallback_reason, mpc_stats, InstanceRecorder};
 use super::{
     run_closed_loop, ControllerError, ControllerSetup, Decision, ExperimentError, Forecast,
     ForecastView, LoopStart, PreControl, PreControlOutcome, PreControlSpan, Progress,
-    SampleContext, Site, SolveStats, SupervisoryController,
+    SampleContext, Site, SolveReport, SupervisoryController,
 };
 use crate::adaptive::{
     AdaptiveController, AdaptiveSettings, BmsSample, Excitation, Identification, IterationLimits,
@@ -36,8 +36,8 @@ pub fn bms_sample(m: &PlantMeasurement, view: &ForecastView<'_>) -> BmsSample {
 }
 
 /// An MHE solve's figures for the per-sample statistics.
-fn mhe_stats(est: &MheEstimate) -> SolveStats {
-    SolveStats {
+fn mhe_stats(est: &MheEstimate) -> SolveReport {
+    SolveReport {
         wall_ms: est.wall_time.as_secs_f64() * 1e3,
         iterations: est.iterations,
         status: est

@@ -7,8 +7,8 @@
 use std::collections::VecDeque;
 
 use super::{
-    convergence_step, prediction_record, residual_stats, solve_stats, IdentificationConfig,
-    IdentificationError, IdentificationReport, IdentificationRun, SampleRecord, StartRmse,
+    convergence_step, mhe_solve_spread, prediction_record, residual_stats, IdentificationConfig,
+    IdentificationError, IdentificationReport, IdentificationRun, IdentificationSample, StartRmse,
 };
 use crate::mhe::MheEstimate;
 use crate::model::LearnedModel;
@@ -47,7 +47,7 @@ pub struct IdentificationScorer {
     pending: VecDeque<Pending>,
     exact_hist: VecDeque<Vec<f64>>,
     predictions: Vec<super::PredictionRecord>,
-    records: Vec<SampleRecord>,
+    records: Vec<IdentificationSample>,
     solves: Vec<(f64, usize, bool)>,
 }
 
@@ -98,7 +98,7 @@ impl IdentificationScorer {
             ));
         }
         if self.config.record_samples {
-            self.records.push(SampleRecord {
+            self.records.push(IdentificationSample {
                 k,
                 t_s: s.t_s,
                 measured: s.measured.to_vec(),
@@ -179,7 +179,7 @@ impl IdentificationScorer {
                     t_sh: r.rmse_t_sh_k,
                 })
                 .collect(),
-            mhe: solve_stats(&self.solves),
+            mhe: mhe_solve_spread(&self.solves),
             final_params,
         };
         IdentificationRun {

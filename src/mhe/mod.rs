@@ -11,6 +11,7 @@
 //! prediction filling the entries that are missing.
 
 mod defences;
+mod groups;
 mod problem;
 mod settings;
 mod window;
@@ -19,8 +20,9 @@ use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 pub use defences::{DefenceCounts, DefenceState, MheDefences};
+pub use groups::{GroupValues, StateWeights};
 pub use problem::MheProblem;
-pub use settings::{GroupValues, MheSettings, SettingsError, StateWeights};
+pub use settings::{MheSettings, SettingsError};
 pub use window::{Window, WindowNode};
 
 use crate::model::LearnedModel;
@@ -122,7 +124,7 @@ pub struct MheSnapshot {
     /// Sample index of that window's first node.
     pub prev_start: usize,
     /// The last full-window solution, to warm-start the next.
-    pub warm: Option<crate::mpc::WarmStartData>,
+    pub warm: Option<WarmStart>,
     /// The defences' state and counters (absent in states saved before them).
     #[serde(default)]
     pub defences: DefenceState,
@@ -151,7 +153,7 @@ impl MovingHorizonEstimator {
             p_hat: self.p_hat.clone(),
             prev_nodes: self.prev_nodes.clone(),
             prev_start: self.prev_start,
-            warm: self.warm.as_ref().map(Into::into),
+            warm: self.warm.clone(),
             defences: self.defence.clone(),
         }
     }
@@ -167,7 +169,7 @@ impl MovingHorizonEstimator {
         mhe.window = snapshot.window;
         mhe.prev_nodes = snapshot.prev_nodes;
         mhe.prev_start = snapshot.prev_start;
-        mhe.warm = snapshot.warm.as_ref().map(Into::into);
+        mhe.warm = snapshot.warm;
         mhe.defence = snapshot.defences;
         Ok(mhe)
     }
@@ -357,7 +359,7 @@ impl MovingHorizonEstimator {
                     x[*i] = v;
                 }
             }
-            for &i in nlp.discrete_noise(intervals - 1) {
+            for &i in nlp.layout().discrete_noise(intervals - 1) {
                 x[i] = 0.0;
             }
             StartPoint::Warm(WarmStart {
@@ -386,7 +388,14 @@ impl MovingHorizonEstimator {
             let xc: Vec<Vec<f64>> = nodes.iter().map(|x| x[xs.continuous()].to_vec()).collect();
             let xd: Vec<Vec<f64>> = nodes.iter().map(|x| x[xs.discrete()].to_vec()).collect();
             problem.nlp.set_guess_from_nodes(&xc, &xd);
-            for (s, &v) in problem.nlp.params().to_vec().iter().zip(&self.p_hat) {
+            for (s, &v) in problem
+                .nlp
+                .layout()
+                .params()
+                .to_vec()
+                .iter()
+                .zip(&self.p_hat)
+            {
                 problem.nlp.set_value(*s, v);
             }
             StartPoint::Cold
@@ -402,7 +411,7 @@ impl MovingHorizonEstimator {
             let nodes: Vec<Vec<f64>> = (0..=intervals)
                 .map(|l| problem.nlp.values(&problem.node_states(l), &sol.x))
                 .collect();
-            let p_new = problem.nlp.values(problem.nlp.params(), &sol.x);
+            let p_new = problem.nlp.values(problem.nlp.layout().params(), &sol.x);
             (nodes, p_new)
         });
         // The guard: reject an update whose predictions explode (module `defences`).
@@ -618,7 +627,13 @@ impl MovingHorizonEstimator {
                 }
             }
             if l < intervals {
-                for (src, &u) in nlp.input(l).to_vec().iter().zip(self.window.input(l)) {
+                for (src, &u) in nlp
+                    .layout()
+                    .input(l)
+                    .to_vec()
+                    .iter()
+                    .zip(self.window.input(l))
+                {
                     nlp.set_value(*src, u);
                 }
             }

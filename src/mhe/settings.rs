@@ -1,4 +1,6 @@
-//! Typed settings of the moving horizon estimator (docs/design.md §7), with a builder.
+//! Typed settings of the moving horizon estimator (docs/design.md §7): public fields, set
+//! with struct-update syntax (`MheSettings { horizon: 12, ..MheSettings::default() }`) and
+//! checked by `validate`.
 //!
 //! # Tuning (the defaults)
 //!
@@ -30,79 +32,8 @@ use std::time::Duration;
 use serde::{Deserialize, Serialize};
 
 use super::defences::MheDefences;
-use crate::model::learned::ParamGroup;
+use super::groups::{GroupValues, StateWeights};
 use crate::nlp::{IpoptOptions, LinearSolver, OptionValue};
-
-/// One value per state group: zone temperatures, cooling supply T_sc, reheat supplies T_sh.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct StateWeights {
-    /// Zone temperatures T_z,i.
-    pub zone: f64,
-    /// Cooling-coil supply temperature T_sc.
-    pub t_sc: f64,
-    /// Reheat supply temperatures T_sh,i.
-    pub t_sh: f64,
-}
-
-impl StateWeights {
-    /// The same value for every group.
-    pub fn uniform(v: f64) -> Self {
-        Self {
-            zone: v,
-            t_sc: v,
-            t_sh: v,
-        }
-    }
-
-    /// The value for state index `s` of x = [T_z (n), T_sc, T_sh (n)].
-    pub fn for_state(&self, s: usize, n_zones: usize) -> f64 {
-        if s < n_zones {
-            self.zone
-        } else if s == n_zones {
-            self.t_sc
-        } else {
-            self.t_sh
-        }
-    }
-
-    fn values(&self) -> [f64; 3] {
-        [self.zone, self.t_sc, self.t_sh]
-    }
-}
-
-/// One value per parameter group (capacitances, conductances, apertures, network weights).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct GroupValues {
-    /// Zone capacitances C_i.
-    pub capacitance: f64,
-    /// Partition and ambient conductances U.
-    pub conductance: f64,
-    /// Solar apertures A_i.
-    pub aperture: f64,
-    /// Network weights.
-    pub network: f64,
-}
-
-impl GroupValues {
-    /// The value of a group.
-    pub fn get(&self, g: ParamGroup) -> f64 {
-        match g {
-            ParamGroup::Capacitance => self.capacitance,
-            ParamGroup::Conductance => self.conductance,
-            ParamGroup::Aperture => self.aperture,
-            ParamGroup::Network => self.network,
-        }
-    }
-
-    fn values(&self) -> [f64; 4] {
-        [
-            self.capacitance,
-            self.conductance,
-            self.aperture,
-            self.network,
-        ]
-    }
-}
 
 /// Settings of the MHE. Defaults: docs/design.md §7, tuned as described in the module docs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -220,81 +151,6 @@ pub enum SettingsError {
 }
 
 impl MheSettings {
-    /// Starts from the defaults.
-    pub fn builder() -> Self {
-        Self::default()
-    }
-    /// Sets the window length M.
-    pub fn horizon(mut self, m: usize) -> Self {
-        self.horizon = m;
-        self
-    }
-    /// Sets the collocation degree d.
-    pub fn degree(mut self, d: usize) -> Self {
-        self.degree = d;
-        self
-    }
-    /// Sets the sample time Δt in seconds.
-    pub fn dt_s(mut self, dt_s: f64) -> Self {
-        self.dt_s = dt_s;
-        self
-    }
-    /// Sets the measurement weights Pv.
-    pub fn measurement_weights(mut self, pv: StateWeights) -> Self {
-        self.pv = pv;
-        self
-    }
-    /// Sets the arrival-cost weights Px.
-    pub fn arrival_weights(mut self, px: StateWeights) -> Self {
-        self.px = px;
-        self
-    }
-    /// Sets the process-noise weights Pw.
-    pub fn noise_weights(mut self, pw: StateWeights) -> Self {
-        self.pw = pw;
-        self
-    }
-    /// Sets the parameter-regularisation weights Pp.
-    pub fn param_weights(mut self, pp: GroupValues) -> Self {
-        self.pp = pp;
-        self
-    }
-    /// Sets the floors of the relative parameter scale.
-    pub fn param_floors(mut self, floors: GroupValues) -> Self {
-        self.param_floor = floors;
-        self
-    }
-    /// Turns warm starts on or off.
-    pub fn warm_start(mut self, on: bool) -> Self {
-        self.warm_start = on;
-        self
-    }
-    /// Sets the warm-start barrier parameter.
-    pub fn warm_mu_init(mut self, mu: f64) -> Self {
-        self.warm_mu_init = mu;
-        self
-    }
-    /// Sets a wall-clock deadline per solve.
-    pub fn deadline(mut self, d: Option<Duration>) -> Self {
-        self.deadline = d;
-        self
-    }
-    /// Replaces the Ipopt options.
-    pub fn ipopt(mut self, options: IpoptOptions) -> Self {
-        self.ipopt = options;
-        self
-    }
-    /// Replaces the options set on top of `ipopt` for cold solves.
-    pub fn cold_ipopt(mut self, options: Vec<(String, OptionValue)>) -> Self {
-        self.cold_ipopt = options;
-        self
-    }
-    /// Replaces the defences.
-    pub fn defences(mut self, defences: MheDefences) -> Self {
-        self.defences = defences;
-        self
-    }
-
     /// The Ipopt options of one solve: `ipopt`, with `warm_mu_init` for a warm start and
     /// `cold_ipopt` on top for a cold one.
     pub fn solve_options(&self, warm: bool) -> IpoptOptions {
@@ -390,7 +246,10 @@ mod tests {
         for o in [&cold, &warm] {
             assert_eq!(o.get("acceptable_iter"), Some(&OptionValue::Int(5)));
         }
-        let none = MheSettings::builder().cold_ipopt(Vec::new());
+        let none = MheSettings {
+            cold_ipopt: Vec::new(),
+            ..MheSettings::default()
+        };
         assert_eq!(none.solve_options(false).get("mumps_scaling"), None);
     }
 }

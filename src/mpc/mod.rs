@@ -10,8 +10,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 pub use instance::{
-    InstanceError, InstanceInput, InstanceSolution, ModelKind, MpcInstance, WarmStartData,
-    MPC_INSTANCE_SCHEMA,
+    InstanceError, InstanceInput, InstanceSolution, ModelKind, MpcInstance, MPC_INSTANCE_SCHEMA,
 };
 pub use problem::{MpcProblem, OutputLimit, J_PER_KWH};
 pub use settings::{MpcSettings, MAX_ELEMENTS_PER_SAMPLE};
@@ -143,7 +142,7 @@ pub enum MpcError {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MpcSnapshot {
     /// The last solution (or a start to use as it is, if `unshifted`).
-    pub warm: Option<WarmStartData>,
+    pub warm: Option<WarmStart>,
     /// True when `warm` is a start rather than a solution to shift.
     pub unshifted: bool,
     /// The last successful plan.
@@ -237,7 +236,7 @@ impl EconomicMpc {
     /// The state carried between samples.
     pub fn snapshot(&self) -> MpcSnapshot {
         MpcSnapshot {
-            warm: self.warm.as_ref().map(Into::into),
+            warm: self.warm.clone(),
             unshifted: self.unshifted,
             plan: self.plan.clone(),
             plan_age: self.plan_age,
@@ -246,7 +245,7 @@ impl EconomicMpc {
 
     /// Continues from a snapshot taken of an MPC with the same model and settings.
     pub fn restore(&mut self, s: MpcSnapshot) {
-        self.warm = s.warm.as_ref().map(Into::into);
+        self.warm = s.warm;
         self.unshifted = s.unshifted;
         self.plan = s.plan;
         self.plan_age = s.plan_age;
@@ -282,13 +281,13 @@ impl EconomicMpc {
             }
         }
         let p = &mut self.problem;
-        for (s, &v) in p.nlp.xc_node(0).to_vec().iter().zip(input.xc) {
+        for (s, &v) in p.nlp.layout().xc_node(0).to_vec().iter().zip(input.xc) {
             p.nlp.set_value(*s, v);
         }
-        for (s, &v) in p.nlp.xd_node(0).to_vec().iter().zip(input.xd) {
+        for (s, &v) in p.nlp.layout().xd_node(0).to_vec().iter().zip(input.xd) {
             p.nlp.set_value(*s, v);
         }
-        for (s, &v) in p.nlp.params().to_vec().iter().zip(input.params) {
+        for (s, &v) in p.nlp.layout().params().to_vec().iter().zip(input.params) {
             p.nlp.set_value(*s, v);
         }
         for (k, d) in f.disturbances.iter().enumerate() {
@@ -322,7 +321,7 @@ impl EconomicMpc {
         self.guess_from_inputs(input, &inputs);
         let p = &mut self.problem;
         for k in 0..n_h {
-            for (s, &v) in p.nlp.input(k).to_vec().iter().zip(input.u_prev) {
+            for (s, &v) in p.nlp.layout().input(k).to_vec().iter().zip(input.u_prev) {
                 p.nlp.set_value(*s, v);
             }
         }
@@ -333,7 +332,9 @@ impl EconomicMpc {
     fn repair_warm_start(&mut self, input: &MpcInput<'_>, w: &mut WarmStart) {
         let n_h = self.settings.horizon;
         let nlp = &self.problem.nlp;
-        let inputs: Vec<Vec<f64>> = (0..n_h).map(|k| nlp.values(nlp.input(k), &w.x)).collect();
+        let inputs: Vec<Vec<f64>> = (0..n_h)
+            .map(|k| nlp.values(nlp.layout().input(k), &w.x))
+            .collect();
         self.problem.nlp.set_initial_point(&w.x);
         self.guess_from_inputs(input, &inputs);
         w.x = crate::nlp::Nlp::initial_point(&self.problem.nlp);
@@ -453,9 +454,11 @@ impl EconomicMpc {
         let (plan, predicted) = if x.is_empty() {
             (Vec::new(), Vec::new())
         } else {
-            let plan: Vec<Vec<f64>> = (0..n_h).map(|k| nlp.values(nlp.input(k), &x)).collect();
+            let plan: Vec<Vec<f64>> = (0..n_h)
+                .map(|k| nlp.values(nlp.layout().input(k), &x))
+                .collect();
             let pred = (1..=n_h)
-                .map(|l| nlp.values(&nlp.xc_node(l)[..n], &x))
+                .map(|l| nlp.values(&nlp.layout().xc_node(l)[..n], &x))
                 .collect();
             (plan, pred)
         };
