@@ -418,3 +418,38 @@ fn reports_of_separate_workers_merge_into_the_single_process_report() {
     assert_eq!(merged.savings_vs_rbc_pct, both.savings_vs_rbc_pct);
     assert!(lbmpc::experiment::Summary::merge(Vec::new(), &order).is_none());
 }
+
+/// The per-day split (issue 20's table): on the weekend of 10-11 June every sample is
+/// unoccupied; on the Friday before, most of the RBC's energy is in occupied hours; the
+/// days add up to the controller's total, and table.md carries the table.
+#[test]
+fn energy_is_split_per_day_into_occupied_and_unoccupied_hours() {
+    let cfg = ExperimentConfig {
+        control_days: 3,
+        control_start: lbmpc::experiment::MonthDay { month: 6, day: 9 },
+        ..one_day("daily", &["rbc", "rbc-reset"])
+    };
+    let summary = run_experiment(&cfg, &mut ExperimentHooks::default()).unwrap();
+    for name in ["rbc", "rbc-reset"] {
+        let c = &summary.controllers[name];
+        let dates: Vec<&str> = c.daily.iter().map(|d| d.date.as_str()).collect();
+        assert_eq!(dates, ["06-09", "06-10", "06-11"], "{name}");
+        let sum: f64 = c.daily.iter().map(|d| d.total_kwh).sum();
+        assert!(
+            (sum - c.total_kwh).abs() < 1e-9 * c.total_kwh,
+            "{name}: {sum} vs {}",
+            c.total_kwh
+        );
+        for d in &c.daily {
+            assert!((d.occupied_kwh + d.unoccupied_kwh - d.total_kwh).abs() < 1e-9);
+        }
+        let (fri, sat, sun) = (&c.daily[0], &c.daily[1], &c.daily[2]);
+        assert!(fri.occupied_kwh > fri.unoccupied_kwh, "{name}: {fri:?}");
+        assert_eq!((sat.occupied_kwh, sun.occupied_kwh), (0.0, 0.0), "{name}");
+        assert!(sat.total_kwh > 0.0, "{name}");
+    }
+    let table = summary.markdown();
+    assert!(table.contains("| day | rbc | rbc-reset |"), "{table}");
+    assert!(table.contains("| 06-10 | "), "{table}");
+    let _ = std::fs::remove_dir_all(&cfg.out_dir);
+}

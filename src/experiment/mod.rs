@@ -39,8 +39,8 @@ pub use progress::{
 pub use registry::{ControllerConstructor, ControllerRegistry, ControllerSetup};
 pub use runner::{run_experiment, ExperimentHooks, SUMMARY_FILE};
 pub use summary::{
-    ControllerFailure, ControllerSummary, IpoptIterations, Savings, Scenario, SolveMs, Summary,
-    BASELINE,
+    ControllerFailure, ControllerSummary, DayEnergy, IpoptIterations, Savings, Scenario, SolveMs,
+    Summary, BASELINE,
 };
 pub use trajectory::{
     format_time, write_identification_csv, TrajectoryRow, TrajectoryWriter, IDENTIFICATION_CSV,

@@ -12,7 +12,7 @@ use crate::plant::Simulator;
 
 use super::{
     run_closed_loop_with_faults, ControllerFailure, ControllerRegistry, ControllerSetup,
-    ControllerSummary, DiscomfortMeter, ExperimentConfig, ExperimentError, FaultConfig,
+    ControllerSummary, DayEnergy, DiscomfortMeter, ExperimentConfig, ExperimentError, FaultConfig,
     FaultInjector, FaultReport, Forecast, IpoptIterations, IterationSpread, LoopStart, PreControl,
     PreControlOutcome, PreControlSpan, Progress, RbcPreControl, Scenario, Silent, Site, SolveLog,
     SolveMs, Spread, Summary, TrajectoryWriter,
@@ -198,6 +198,7 @@ struct Meters {
     mpc: SolveLog,
     mhe: SolveLog,
     samples: usize,
+    daily: Vec<DayEnergy>,
 }
 
 impl ControlRun<'_> {
@@ -251,7 +252,9 @@ impl ControlRun<'_> {
             mpc: SolveLog::default(),
             mhe: SolveLog::default(),
             samples: 0,
+            daily: Vec::new(),
         };
+        let calendar = self.env.weather().calendar();
         progress.start(name, self.n_samples as u64, self.samples_per_day as u64);
         let mut injector = self
             .faults
@@ -273,6 +276,24 @@ impl ControlRun<'_> {
                 csv.write(r)?;
                 m.cooling_kwh += r.cooling_kwh;
                 m.heating_kwh += r.heating_kwh;
+                let day = m.samples / self.samples_per_day;
+                if m.daily.len() == day {
+                    let (month, dom) = calendar.month_day(r.t_s);
+                    m.daily.push(DayEnergy {
+                        date: format!("{month:02}-{dom:02}"),
+                        total_kwh: 0.0,
+                        occupied_kwh: 0.0,
+                        unoccupied_kwh: 0.0,
+                    });
+                }
+                let e = &mut m.daily[day];
+                let kwh = r.cooling_kwh + r.heating_kwh;
+                e.total_kwh += kwh;
+                if r.forecast.occupied(0) {
+                    e.occupied_kwh += kwh;
+                } else {
+                    e.unoccupied_kwh += kwh;
+                }
                 m.discomfort.add_interval(
                     &r.measurement.exact.t_a_c,
                     &step.next.exact.t_a_c,
@@ -338,6 +359,7 @@ impl Meters {
             samples: self.samples,
             wall_s,
             csv,
+            daily: self.daily,
         }
     }
 }

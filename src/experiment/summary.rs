@@ -92,6 +92,23 @@ pub struct ControllerSummary {
     pub wall_s: f64,
     /// Trajectory file name (in the output directory).
     pub csv: String,
+    /// Coil energy per day of the control period, split into occupied and unoccupied
+    /// hours (where an MPC's excess lies: nights and weekends, or the working day).
+    #[serde(default)]
+    pub daily: Vec<DayEnergy>,
+}
+
+/// One day's coil energy (cooling plus reheat), kWh.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DayEnergy {
+    /// Date, `MM-DD`.
+    pub date: String,
+    /// The whole day.
+    pub total_kwh: f64,
+    /// Samples in occupied hours (weekdays 07:00-19:00).
+    pub occupied_kwh: f64,
+    /// The other samples.
+    pub unoccupied_kwh: f64,
 }
 
 /// Savings of one controller against the RBC, % (`None`: the RBC used none of it).
@@ -262,6 +279,46 @@ impl Summary {
         s
     }
 
+    /// Energy per day and controller (total / occupied / unoccupied hours, kWh), in
+    /// Markdown; empty when no controller has a daily split.
+    pub fn daily_markdown(&self) -> String {
+        let runs: Vec<(&String, &ControllerSummary)> = self
+            .run_order
+            .iter()
+            .filter_map(|n| self.controllers.get(n).map(|c| (n, c)))
+            .filter(|(_, c)| !c.daily.is_empty())
+            .collect();
+        let Some((_, first)) = runs.first() else {
+            return String::new();
+        };
+        let mut s = String::from(
+            "\nEnergy per day, kWh (whole day / occupied hours / unoccupied hours):\n\n| day |",
+        );
+        for (name, _) in &runs {
+            let _ = write!(s, " {name} |");
+        }
+        s.push_str("\n|---|");
+        s.push_str(&"---|".repeat(runs.len()));
+        s.push('\n');
+        for (d, day) in first.daily.iter().enumerate() {
+            let _ = write!(s, "| {} |", day.date);
+            for (_, c) in &runs {
+                match c.daily.get(d) {
+                    Some(e) => {
+                        let _ = write!(
+                            s,
+                            " {:.1} / {:.1} / {:.1} |",
+                            e.total_kwh, e.occupied_kwh, e.unoccupied_kwh
+                        );
+                    }
+                    None => s.push_str(" — |"),
+                }
+            }
+            s.push('\n');
+        }
+        s
+    }
+
     /// The KPI table in Markdown, the columns of the paper's comparison (issue 7):
     /// energies, savings against the RBC, discomfort, solve times and fallbacks; the
     /// identification figures follow when there was an identification phase.
@@ -311,6 +368,7 @@ impl Summary {
                 c.fallbacks,
             );
         }
+        s.push_str(&self.daily_markdown());
         if let Some(id) = &self.identification {
             let conv = id
                 .get("convergence_step")
