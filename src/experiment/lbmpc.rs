@@ -5,16 +5,16 @@
 //! its setpoints.
 
 use super::mpc_controller::{fallback_reason, mpc_stats, InstanceRecorder};
+use super::precontrol::drive_span;
 use super::{
-    run_closed_loop, ControllerError, ControllerSetup, Decision, ExperimentError, Forecast,
-    ForecastView, LoopStart, PreControl, PreControlOutcome, PreControlSpan, Progress,
-    SampleContext, Site, SolveReport, SupervisoryController,
+    ControllerError, ControllerSetup, Decision, ExperimentError, ForecastView, PreControl,
+    PreControlOutcome, PreControlSpan, Progress, SampleContext, Site, SolveReport,
+    SupervisoryController,
 };
 use crate::adaptive::{
     AdaptiveController, AdaptiveSettings, BmsSample, Excitation, Identification, IterationLimits,
     OfflineStart,
 };
-use crate::controller::PaperRbcConfig;
 use crate::excitation::MultisineSettings;
 use crate::identification::{IdentificationConfig, IdentificationScorer, ScoredSample};
 use crate::mhe::{DefenceCounts, MheEstimate, MheSettings};
@@ -97,10 +97,9 @@ impl SupervisoryController for Excite {
     }
 }
 
-/// Runs `controller` over the span in the experiment's closed loop, from a fresh
-/// measurement, and measures again at its end: the control period starts from that
-/// second measurement (its noise draw is part of every run's seeded stream). Returns it
-/// with the last input applied.
+/// Runs `controller` over the span (see [`drive_span`]) and measures again at its end: the
+/// control period starts from that second measurement (its noise draw is part of every
+/// run's seeded stream). Returns it with the last input applied.
 fn run_phase(
     sim: &mut Simulator,
     env: &Site,
@@ -108,37 +107,14 @@ fn run_phase(
     controller: &mut dyn SupervisoryController,
     progress: &mut dyn Progress,
 ) -> Result<(PlantMeasurement, Vec<f64>), ExperimentError> {
-    let sim_err = |context: &str| {
-        let context = context.to_string();
-        move |source| ExperimentError::Simulator { context, source }
-    };
-    let measurement = sim
+    let label = controller.name().to_string();
+    let u_last = drive_span(sim, env, span, controller, &label, progress)?.u_prev;
+    let last = sim
         .measure(env)
-        .map_err(sim_err("start of identification"))?;
-    let forecast = Forecast::new(env, span.t_start_s, span.dt_s, span.n_samples + 1);
-    progress.start(
-        controller.name(),
-        span.n_samples as u64,
-        span.samples_per_day as u64,
-    );
-    let end = run_closed_loop(
-        sim,
-        env,
-        &forecast,
-        controller,
-        LoopStart {
-            measurement,
-            u_prev: PaperRbcConfig::default().rest_input(env.n_zones()),
-        },
-        span.n_samples,
-        &mut |_| {
-            progress.advance(1);
-            Ok(())
-        },
-    );
-    progress.finish(end.is_ok());
-    let u_last = end?.u_prev;
-    let last = sim.measure(env).map_err(sim_err("end of identification"))?;
+        .map_err(|source| ExperimentError::Simulator {
+            context: "end of identification".into(),
+            source,
+        })?;
     Ok((last, u_last))
 }
 

@@ -94,38 +94,8 @@ impl PreControl for RbcPreControl {
         span: &PreControlSpan,
         progress: &mut dyn Progress,
     ) -> Result<PreControlOutcome, ExperimentError> {
-        let n = env.n_zones();
-        let mut rbc = RbcController::new(self.kind, n);
-        let measurement = sim
-            .measure(env)
-            .map_err(|source| ExperimentError::Simulator {
-                context: format!("{}, start", self.name),
-                source,
-            })?;
-        // The input "before" the phase: coil at its setback, reheat closed.
-        let u_prev = PaperRbcConfig::default().rest_input(n);
-        let forecast = Forecast::new(env, span.t_start_s, span.dt_s, span.n_samples + 1);
-        progress.start(
-            &self.name,
-            span.n_samples as u64,
-            span.samples_per_day as u64,
-        );
-        let end = run_closed_loop(
-            sim,
-            env,
-            &forecast,
-            &mut rbc as &mut dyn SupervisoryController,
-            LoopStart {
-                measurement,
-                u_prev,
-            },
-            span.n_samples,
-            &mut |_| {
-                progress.advance(1);
-                Ok(())
-            },
-        );
-        progress.finish(end.is_ok());
+        let mut rbc = RbcController::new(self.kind, env.n_zones());
+        let end = drive_span(sim, env, span, &mut rbc, &self.name, progress);
         let end = end?;
         Ok(PreControlOutcome {
             last_measurement: end.measurement,
@@ -135,4 +105,43 @@ impl PreControl for RbcPreControl {
             trace: Vec::new(),
         })
     }
+}
+
+/// Drives `controller` over the span in the experiment's closed loop from a fresh
+/// measurement, with the input "before" the phase at rest (coil at its setback, reheat
+/// closed), reporting progress as `label`. Every pre-control phase runs through it.
+pub(super) fn drive_span(
+    sim: &mut Simulator,
+    env: &Site,
+    span: &PreControlSpan,
+    controller: &mut dyn SupervisoryController,
+    label: &str,
+    progress: &mut dyn Progress,
+) -> Result<LoopStart, ExperimentError> {
+    let measurement = sim
+        .measure(env)
+        .map_err(|source| ExperimentError::Simulator {
+            context: format!("{label}, start"),
+            source,
+        })?;
+    let u_prev = PaperRbcConfig::default().rest_input(env.n_zones());
+    let forecast = Forecast::new(env, span.t_start_s, span.dt_s, span.n_samples + 1);
+    progress.start(label, span.n_samples as u64, span.samples_per_day as u64);
+    let end = run_closed_loop(
+        sim,
+        env,
+        &forecast,
+        controller,
+        LoopStart {
+            measurement,
+            u_prev,
+        },
+        span.n_samples,
+        &mut |_| {
+            progress.advance(1);
+            Ok(())
+        },
+    );
+    progress.finish(end.is_ok());
+    end
 }

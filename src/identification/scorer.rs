@@ -90,6 +90,7 @@ impl IdentificationScorer {
     pub fn push(&mut self, s: ScoredSample<'_>) {
         let (k, h) = (self.k, self.config.prediction_horizon);
         let est = s.estimate;
+        let state = est.state();
         if est.status.is_some() {
             self.solves.push((
                 est.wall_time.as_secs_f64() * 1e3,
@@ -103,7 +104,7 @@ impl IdentificationScorer {
                 t_s: s.t_s,
                 measured: s.measured.to_vec(),
                 exact: s.exact.to_vec(),
-                estimate: est.state(),
+                estimate: state.clone(),
                 input: s.input.to_vec(),
                 iterations: est.iterations,
                 wall_ms: est.wall_time.as_secs_f64() * 1e3,
@@ -136,7 +137,7 @@ impl IdentificationScorer {
             ));
         }
         self.pending.push_back(Pending {
-            estimate: est.state(),
+            estimate: state,
             params: est.params.clone(),
             input: s.input.to_vec(),
             dist: s.disturbance.to_vec(),
