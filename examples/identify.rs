@@ -34,7 +34,7 @@ use lbmpc::identification::{
     IdentificationConfig, IdentificationPlant, LearnedPlant,
 };
 use lbmpc::mhe::{MheSettings, MovingHorizonEstimator};
-use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
+use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
 use lbmpc::plant::SimulatorConfig;
 use lbmpc::site::Site;
 use lbmpc::weather::{Calendar, Weather};
@@ -46,18 +46,24 @@ struct Cli {
     /// The learned model's supply-air maps (docs/design.md §5): bounded, zone-aware or paper.
     #[arg(long, default_value_t = MapForm::Bounded)]
     form: MapForm,
+    /// The learned zone (docs/design.md §5.2): one-node (default) or two-node (air plus an
+    /// unmeasured thermal mass, facade irradiance).
+    #[arg(long, default_value_t = ZoneForm::OneNode)]
+    zone: ZoneForm,
     /// Days of identification.
     #[arg(long, default_value_t = 2.0, value_parser = days, allow_negative_numbers = true)]
     days: f64,
-    /// Seed of the random initial parameters.
+    /// Seed of the run: the random initial parameters, and (unless the two flags below
+    /// are given) the data too: plant seed 6 + SEED, excitation seed 10 + SEED, so seed 1
+    /// is the plant seed 7 and excitation seed 11 of earlier runs.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Seed of the plant's noise.
-    #[arg(long, default_value_t = 7)]
-    plant_seed: u64,
-    /// Seed of the multisine's phases.
-    #[arg(long, default_value_t = 11)]
-    excitation_seed: u64,
+    /// Seed of the plant's measurement noise and unmeasured gains Q_other (default 6 + --seed).
+    #[arg(long)]
+    plant_seed: Option<u64>,
+    /// Seed of the multisine's phases (default 10 + --seed).
+    #[arg(long)]
+    excitation_seed: Option<u64>,
     /// EnergyPlus weather file (default: the embedded typical June, Miami).
     #[arg(long, value_name = "FILE.epw")]
     weather: Option<String>,
@@ -164,6 +170,7 @@ fn month_day(v: &str) -> Result<MonthDay, String> {
 /// What the run uses: the flags, with the MHE settings they set (validated).
 struct Args {
     form: MapForm,
+    zone: ZoneForm,
     days: f64,
     seed: u64,
     plant_seed: u64,
@@ -209,10 +216,11 @@ impl TryFrom<Cli> for Args {
             .map_err(|e| format!("MHE settings: {e}"))?;
         Ok(Self {
             form: c.form,
+            zone: c.zone,
             days: c.days,
             seed: c.seed,
-            plant_seed: c.plant_seed,
-            excitation_seed: c.excitation_seed,
+            plant_seed: c.plant_seed.unwrap_or(6 + c.seed),
+            excitation_seed: c.excitation_seed.unwrap_or(10 + c.seed),
             weather: c.weather,
             start: (c.start.month, c.start.day),
             warmup_hours: c.warmup_hours,
@@ -232,19 +240,24 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
     let building = Building::office5();
     // The learned model's disturbances at any time, for the offline fit's replays.
     let site = Site::new(weather.clone(), building.clone())?;
-    let model = LearnedModel::new(LearnedModelSpec::from_building(&building, a.form))?;
+    let model = LearnedModel::new(LearnedModelSpec::from_building_with(
+        &building, a.form, a.zone,
+    ))?;
     let dt_s = a.settings.dt_s;
     let t_start = Calendar::t_s_of_date(a.start.0, a.start.1).ok_or("bad --start date")?;
     let warm_samples = (a.warmup_hours * 3600.0 / dt_s).round() as usize;
     let t0 = t_start - warm_samples as f64 * dt_s;
     let excitation = Multisine::new(building.n_zones(), a.excitation_seed);
     println!(
-        "identify: form {:?}, {} days from {:02}-{:02}, parameter seed {}, weather {}{}",
+        "identify: form {:?}, zone {}, {} days from {:02}-{:02}, parameter seed {}, plant seed {}, excitation seed {}, weather {}{}",
         a.form,
+        a.zone,
         a.days,
         a.start.0,
         a.start.1,
         a.seed,
+        a.plant_seed,
+        a.excitation_seed,
         weather.source(),
         if a.learned_plant {
             ", learned model as plant"
@@ -258,6 +271,7 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
         let mut x0 = vec![23.0; n];
         x0.push(16.0);
         x0.extend(vec![17.0; n]);
+        let x0 = model.measured().state_from(&x0, None);
         Box::new(LearnedPlant::new(
             model.clone(),
             p_true,
@@ -328,6 +342,21 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
         r.mhe.max_ms,
         r.mhe.iterations_median,
         r.mhe.iterations_max
+    );
+    for d in &r.daily {
+        println!(
+            "day {}: {} starts, median 4-hour RMSE zones+T_sc {:.3} K, {:.1} % under {} K",
+            d.day + 1,
+            d.starts,
+            d.median_rmse_k,
+            100.0 * d.share_below_threshold,
+            r.convergence_threshold_k
+        );
+    }
+    let hours: Vec<String> = r.rmse_by_hour_k.iter().map(|v| format!("{v:.2}")).collect();
+    println!(
+        "median RMSE by hour of day (00-23 h), K: {}",
+        hours.join(" ")
     );
     let every = 36;
     for s in r.rmse_by_start.iter().step_by(every) {

@@ -54,7 +54,7 @@ use lbmpc::experiment::{
 };
 use lbmpc::identification::BmsLog;
 use lbmpc::mhe::{MheDefences, MheSettings};
-use lbmpc::model::MapForm;
+use lbmpc::model::{MapForm, ZoneForm};
 use lbmpc::mpc::MpcSettings;
 use lbmpc::nlp::LinearSolver;
 
@@ -159,6 +159,10 @@ struct Args {
     /// paper.
     #[arg(long, default_value_t = MapForm::Bounded)]
     form: MapForm,
+    /// The learned zone (docs/design.md §5.2): one-node (default, the paper's) or two-node
+    /// (air plus an unmeasured thermal mass, facade irradiance).
+    #[arg(long, default_value_t = ZoneForm::OneNode)]
+    zone: ZoneForm,
     /// Offline start: fit the learned model to this CSV of historical BMS samples (a
     /// trajectory or identification CSV of an earlier run, or your own with the same
     /// columns) before identification, instead of starting from random parameters.
@@ -575,6 +579,7 @@ fn main() -> ExitCode {
     };
     hooks.identification = Some(Box::new(MheIdentification {
         form,
+        zone: args.zone,
         settings: MheSettings {
             defences,
             ..MheSettings::default()

@@ -175,7 +175,13 @@ fn bad_input_to_the_controller_is_a_clear_error() {
 
     let mut c = ctl.clone();
     let forecast = lbmpc::mpc::MpcForecast {
-        disturbances: vec![vec![30.0, 600.0, 5200.0, 3300.0, 5200.0, 3300.0, 24800.0]; 49],
+        disturbances: vec![
+            vec![
+                30.0, 600.0, 5200.0, 3300.0, 5200.0, 3300.0, 24800.0, 250.0, 400.0, 250.0, 400.0,
+                0.0,
+            ];
+            49
+        ],
         comfort_c: vec![(21.0, 24.0); 49],
         t_sc_upper_c: vec![20.0; 49],
     };
@@ -229,7 +235,13 @@ fn a_restored_controller_keeps_the_rbc_dwell() {
     let mut ctl = AdaptiveController::new(&building, settings, 3).unwrap();
     let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 9.0 * 3600.0;
     let forecast = lbmpc::mpc::MpcForecast {
-        disturbances: vec![vec![30.0, 600.0, 5200.0, 3300.0, 5200.0, 3300.0, 24800.0]; 49],
+        disturbances: vec![
+            vec![
+                30.0, 600.0, 5200.0, 3300.0, 5200.0, 3300.0, 24800.0, 250.0, 400.0, 250.0, 400.0,
+                0.0,
+            ];
+            49
+        ],
         comfort_c: vec![(21.0, 24.0); 49],
         t_sc_upper_c: vec![20.0; 49],
     };

@@ -444,7 +444,7 @@ fn malformed_or_inconsistent_instances_are_named() {
                     .unwrap()
                     .pop();
             }),
-            vec!["`input.forecast.disturbances[1]` = 6 entries", "needs 7"],
+            vec!["`input.forecast.disturbances[1]` = 11 entries", "needs 12"],
         ),
         (
             "degree out of range",

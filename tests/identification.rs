@@ -6,8 +6,9 @@ mod mhe_support;
 use lbmpc::building::Building;
 use lbmpc::excitation::Multisine;
 use lbmpc::identification::{
-    convergence_step, mhe_solve_spread, reference_params, residual_stats, run_identification,
-    warm_up, BuildingPlant, IdentificationConfig, PredictionRecord,
+    convergence_step, daily_scores, mhe_solve_spread, reference_params, residual_stats,
+    rmse_by_hour, run_identification, warm_up, BuildingPlant, IdentificationConfig,
+    PredictionRecord,
 };
 use lbmpc::mhe::{MheSettings, MovingHorizonEstimator};
 use lbmpc::model::MapForm;
@@ -21,6 +22,27 @@ fn convergence_step_is_the_first_start_of_a_long_enough_run_below_threshold() {
     assert_eq!(convergence_step(&r, 0.75, 4), None);
     assert_eq!(convergence_step(&r, 1.0, 4), Some(1));
     assert_eq!(convergence_step(&[], 1.0, 1), None);
+}
+
+#[test]
+fn every_start_is_scored_per_day_and_per_hour_with_diverged_starts_above_any_threshold() {
+    // Two days of 4 starts (6 h apart); day 2 has one diverged start (NaN).
+    let rmse = [0.9, 0.5, 0.6, 1.2, 0.3, f64::NAN, 0.4, 0.2];
+    let days = daily_scores(&rmse, 4, 0.75);
+    assert_eq!(days.len(), 2);
+    assert_eq!((days[0].day, days[0].starts), (0, 4));
+    assert!((days[0].median_rmse_k - 0.75).abs() < 1e-12);
+    assert!((days[0].share_below_threshold - 0.5).abs() < 1e-12);
+    // NaN sorts last: median of (0.2, 0.3, 0.4, inf) is 0.35; 3 of 4 under.
+    assert!((days[1].median_rmse_k - 0.35).abs() < 1e-12);
+    assert!((days[1].share_below_threshold - 0.75).abs() < 1e-12);
+    // The first start at 03:00, then every 6 h: hours 3, 9, 15, 21 collect two starts each.
+    let by_hour = rmse_by_hour(&rmse, |k| 3.0 * 3600.0 + k as f64 * 6.0 * 3600.0);
+    assert_eq!(by_hour.len(), 24);
+    assert!((by_hour[3] - 0.6).abs() < 1e-12);
+    assert!(by_hour[9].is_infinite());
+    assert!((by_hour[21] - 0.7).abs() < 1e-12);
+    assert!(by_hour[0].is_nan());
 }
 
 #[test]

@@ -5,7 +5,7 @@
 use lbmpc::model::check::{check_smooth_map, MapCheck};
 use lbmpc::model::learned::{LearnedModelError, ParamGroup, SimulationError, C_PA_J_PER_KG_K};
 use lbmpc::model::mlp::MlpError;
-use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, Mlp, SmoothMap, SupplyHold};
+use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, Mlp, SmoothMap, SupplyHold, ZoneForm};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -28,6 +28,16 @@ fn office5(form: MapForm, hold: SupplyHold) -> LearnedModel {
     spec.hold = hold;
     LearnedModel::new(spec).unwrap()
 }
+
+/// office5 with the two-node zone (floor areas of the built-in building).
+fn office5_two_node(form: MapForm, hold: SupplyHold) -> LearnedModel {
+    let mut spec = office5(form, hold).spec().clone();
+    spec.zone = ZoneForm::TwoNode;
+    spec.floor_areas_m2 = AREAS.to_vec();
+    LearnedModel::new(spec).unwrap()
+}
+
+const AREAS: [f64; 5] = [207.58, 131.42, 207.58, 131.42, 984.67];
 
 /// A map with outputs scaled by `factor`, so that the checker's max(1, |FD|) relative
 /// error is relative for the K/s right-hand side (entries ~1e-6..1e-3) too.
@@ -70,10 +80,11 @@ fn temps(rng: &mut ChaCha8Rng, k: usize) -> Vec<f64> {
     (0..k).map(|_| rng.random_range(10.0..35.0)).collect()
 }
 
-/// Disturbances [T_amb, η, Q_occ (n)] at realistic magnitudes.
+/// Disturbances [T_amb, η, Q_occ (n), I_facade (n)] at realistic magnitudes.
 fn disturbance(rng: &mut ChaCha8Rng, n: usize) -> Vec<f64> {
     let mut d = vec![rng.random_range(20.0..35.0), rng.random_range(0.0..900.0)];
     d.extend((0..n).map(|_| rng.random_range(0.0..25_000.0)));
+    d.extend((0..n).map(|_| rng.random_range(0.0..700.0)));
     d
 }
 
@@ -227,6 +238,7 @@ fn random_init_is_seeded_and_follows_section7() {
             ParamGroup::Conductance => assert!((0.01..=5.0).contains(&p[j])),
             ParamGroup::Aperture => assert!((0.0..=20.0).contains(&p[j])),
             ParamGroup::Network => nn.push(p[j]),
+            g => panic!("the one-node zone has no {g:?} parameter"),
         }
     }
     assert_eq!(ParamGroup::Capacitance.bounds(), (0.1, 500.0));
@@ -252,7 +264,7 @@ fn random_init_is_seeded_and_follows_section7() {
 /// The rhs z for office5: [xc, xd_k, xd_k+1, u, p].
 fn rhs_point(m: &LearnedModel, rng: &mut ChaCha8Rng, p: &[f64]) -> Vec<f64> {
     let n = m.n_zones();
-    let mut z = temps(rng, n + 2 * (n + 1) + (n + 1));
+    let mut z = temps(rng, m.n_xc() + 2 * (n + 1) + (n + 1));
     z.extend_from_slice(p);
     z
 }
@@ -355,10 +367,161 @@ fn rhs_derivatives_match_finite_differences() {
     }
 }
 
+#[test]
+fn two_node_parameters_are_laid_out_named_and_bounded() {
+    let m = office5_two_node(MapForm::Bounded, SupplyHold::FirstOrder);
+    let l = m.layout();
+    assert_eq!(m.n_params(), 134 + 20);
+    assert_eq!(l.n_rc(), 43);
+    assert_eq!((m.n_xc(), m.n_xd(), m.n_d()), (10, 6, 12));
+    let names = m.param_names();
+    assert_eq!(names[l.c_m_mj_per_k], "C_m[0]");
+    assert_eq!(names[l.u_am_kw_per_k + 4], "U_am[4]");
+    assert_eq!(names[l.a_m_m2], "A_m[0]");
+    assert_eq!(names[l.f_q + 2], "f_q[2]");
+    assert_eq!(names[l.cooling_net], "net_c.W1[0,0]");
+    let groups = m.param_groups();
+    let count = |g| groups.iter().filter(|&&x| x == g).count();
+    assert_eq!(count(ParamGroup::MassCapacitance), 5);
+    assert_eq!(count(ParamGroup::MassCoupling), 5);
+    assert_eq!(count(ParamGroup::GainShare), 5);
+    assert_eq!(count(ParamGroup::Aperture), 10);
+    // U_am's lower bound is 1 W/(m²K) of floor; draws are per m² and inside the bounds.
+    let (lo, hi) = m.param_bounds();
+    for (i, &a) in AREAS.iter().enumerate() {
+        assert!((lo[l.u_am_kw_per_k + i] - 1e-3 * a).abs() < 1e-12);
+        assert_eq!(hi[l.f_q + i], 1.0);
+    }
+    for seed in 0..20 {
+        let p = m.random_params(seed);
+        for (j, v) in p.iter().enumerate() {
+            assert!(
+                lo[j] <= *v && *v <= hi[j],
+                "seed {seed}: {} = {v}",
+                names[j]
+            );
+        }
+        for (i, &a) in AREAS.iter().enumerate() {
+            let c_m = p[l.c_m_mj_per_k + i] / a;
+            assert!((0.02..=0.5).contains(&c_m), "C_m per m² {c_m}");
+            let f = p[l.f_q + i];
+            assert!((0.2..=0.8).contains(&f), "f_q {f}");
+        }
+    }
+    // The one-node draws are unchanged by the mass groups' existence.
+    let one = office5(MapForm::Bounded, SupplyHold::FirstOrder);
+    let (p1, p2) = (one.random_params(3), m.random_params(3));
+    assert_eq!(p1[..l.c_m_mj_per_k], p2[..l.c_m_mj_per_k]);
+    // A two-node spec without floor areas is refused, naming them.
+    let mut bad = m.spec().clone();
+    bad.floor_areas_m2.pop();
+    let e = LearnedModel::new(bad).unwrap_err();
+    assert!(
+        matches!(e, LearnedModelError::FloorAreas { expected: 5, .. }),
+        "{e}"
+    );
+}
+
+#[test]
+fn two_node_rhs_matches_the_air_and_mass_balances() {
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    for hold in [SupplyHold::FirstOrder, SupplyHold::ZeroOrder] {
+        let m = office5_two_node(MapForm::Bounded, hold);
+        let rhs = m.rhs();
+        let n = 5;
+        let p = m.random_params(1);
+        let z = rhs_point(&m, &mut rng, &p);
+        let mut c = disturbance(&mut rng, n);
+        let tau = 0.61;
+        c.push(tau);
+        let mut y = vec![0.0; 2 * n];
+        rhs.eval(&z, &c, &mut y);
+        let l = m.layout();
+        let pz = 2 * n + 3 * (n + 1);
+        let pv = |j: usize| z[pz + j];
+        for i in 0..n {
+            let (t, t_m) = (z[i], z[n + i]);
+            let (q_occ, irr) = (c[2 + i], c[2 + n + i]);
+            let mut q = 0.0;
+            for (e, &(a, b)) in m.spec().edges.iter().enumerate() {
+                let u = 1e3 * pv(l.u_edges_kw_per_k + e);
+                if a == i {
+                    q += u * (z[b] - t);
+                } else if b == i {
+                    q += u * (z[a] - t);
+                }
+            }
+            q += 1e3 * pv(l.u_amb_kw_per_k + i) * (c[0] - t);
+            let u_am = 1e3 * pv(l.u_am_kw_per_k + i);
+            let f_q = pv(l.f_q + i);
+            q += u_am * (t_m - t) + f_q * q_occ + pv(l.a_m2 + i) * irr;
+            let (sh_k, sh_k1) = (z[2 * n + 1 + i], z[3 * n + 2 + i]);
+            let sh = match hold {
+                SupplyHold::FirstOrder => (1.0 - tau) * sh_k + tau * sh_k1,
+                SupplyHold::ZeroOrder => sh_k,
+            };
+            q += FLOWS[i] * C_PA_J_PER_KG_K * (sh - t);
+            let air = q / (1e6 * pv(l.c_mj_per_k + i));
+            assert!((y[i] - air).abs() < 1e-12 * air.abs().max(1e-6), "air {i}");
+            let q_m = u_am * (t - t_m) + (1.0 - f_q) * q_occ + pv(l.a_m_m2 + i) * irr;
+            let mass = q_m / (1e6 * pv(l.c_m_mj_per_k + i));
+            assert!(
+                (y[n + i] - mass).abs() < 1e-12 * mass.abs().max(1e-6),
+                "mass {i}"
+            );
+        }
+        // GHI is not the two-node zone's solar input.
+        let mut c2 = c.clone();
+        c2[1] += 500.0;
+        let mut y2 = vec![0.0; 2 * n];
+        rhs.eval(&z, &c2, &mut y2);
+        assert_eq!(y, y2);
+    }
+}
+
+#[test]
+fn two_node_derivatives_match_finite_differences() {
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    for hold in [SupplyHold::FirstOrder, SupplyHold::ZeroOrder] {
+        for form in MapForm::ALL {
+            let m = office5_two_node(form, hold);
+            let rhs = m.rhs();
+            let scaled = Scaled {
+                map: &rhs,
+                factor: 1e4,
+            };
+            for trial in 0..4 {
+                let p = m.random_params(trial);
+                let z = rhs_point(&m, &mut rng, &p);
+                let mut c = disturbance(&mut rng, 5);
+                c.push(rng.random_range(0.0..1.0));
+                let lambda: Vec<f64> = (0..10).map(|_| rng.random_range(-1.0..1.0)).collect();
+                assert_ok(
+                    &format!("two-node rhs {form:?} {hold:?}"),
+                    &check_smooth_map(&scaled, &z, &c, &lambda),
+                );
+                let zd = discrete_point(&m, &mut rng, &p);
+                let d = disturbance(&mut rng, 5);
+                let lambda: Vec<f64> = (0..6).map(|_| rng.random_range(-1.0..1.0)).collect();
+                assert_ok(
+                    &format!("two-node discrete {form:?}"),
+                    &check_smooth_map(&m.discrete(), &zd, &d, &lambda),
+                );
+                let zo = temps(&mut rng, m.states().len());
+                let lambda: Vec<f64> = (0..9).map(|_| rng.random_range(-1.0..1.0)).collect();
+                assert_ok(
+                    "two-node outputs",
+                    &check_smooth_map(&m.outputs(), &zo, &d, &lambda),
+                );
+            }
+        }
+    }
+}
+
 /// The discrete-map z for office5: [xc, xd, u, p].
 fn discrete_point(m: &LearnedModel, rng: &mut ChaCha8Rng, p: &[f64]) -> Vec<f64> {
     let n = m.n_zones();
-    let mut z = temps(rng, 3 * n + 2);
+    let mut z = temps(rng, m.states().len() + n + 1);
     z.extend_from_slice(p);
     z
 }
@@ -513,7 +676,7 @@ fn maps_work_for_other_graphs_and_hidden_sizes() {
             zd.extend_from_slice(&p);
             assert_ok(
                 "chain discrete",
-                &check_smooth_map(&disc, &zd, &c[..5], &lam),
+                &check_smooth_map(&disc, &zd, &c[..8], &lam),
             );
         }
     }
@@ -533,7 +696,7 @@ fn simulation_matches_the_exact_single_zone_solution() {
     p[l.a_m2] = 5.0;
     // Paper reheat map with zero weights: T_sh,k+1 = 20 + 10·0 = 20, and start at 20 too.
     let (t_amb, eta, q) = (31.0, 600.0, 4000.0);
-    let d = vec![t_amb, eta, q];
+    let d = vec![t_amb, eta, q, 0.0];
     let (xc0, xd0) = (vec![24.0], vec![20.0, 20.0]);
     let k = 12;
     let inputs = vec![vec![13.0, 21.0]; k];
@@ -601,7 +764,7 @@ fn simulation_rejects_bad_arguments() {
     let p = m.random_params(0);
     let (xc0, xd0) = (vec![23.0; 5], vec![14.0; 6]);
     let u = vec![vec![13.0; 6]; 3];
-    let d = vec![vec![25.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 3];
+    let d = vec![vec![25.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 3];
     assert!(matches!(
         m.simulate(&p[..100], &xc0, &xd0, &u, &d, 300.0, 10),
         Err(SimulationError::Length {
@@ -634,4 +797,38 @@ fn simulation_rejects_bad_arguments() {
         m.simulate(&p_nan, &xc0, &xd0, &u, &d, 300.0, 10),
         Err(SimulationError::NonFinite { sample: 0 })
     );
+}
+
+#[test]
+fn a_stiff_identified_model_still_simulates_stably() {
+    // An MHE once returned C_core = 0.13 MJ/K with U_am = 13 kW/K (a 9.5 s time constant):
+    // 10 RK4 steps per sample (30 s) diverged, and every MPC cold start from it failed. The
+    // simulation now takes the steps the model's stability bound asks for.
+    let m = office5_two_node(MapForm::Bounded, SupplyHold::FirstOrder);
+    let l = m.layout();
+    let mut p =
+        lbmpc::identification::reference_params(&m, &lbmpc::building::Building::office5()).unwrap();
+    p[l.c_mj_per_k + 4] = 0.13;
+    p[l.u_am_kw_per_k + 4] = 13.0;
+    let h = lbmpc::transcription::CollocationModel::stable_step_s(&m, &p).unwrap();
+    assert!(h < 10.0, "bound {h} s");
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let d: Vec<Vec<f64>> = (0..48).map(|_| disturbance(&mut rng, 5)).collect();
+    let u = vec![vec![14.0, 16.0, 16.0, 16.0, 16.0, 16.0]; 48];
+    let xc0 = vec![23.0; 10];
+    let xd0 = vec![15.0, 16.0, 16.0, 16.0, 16.0, 16.0];
+    let coarse = m
+        .simulate(&p, &xc0, &xd0, &u, &d, 300.0, 10)
+        .expect("finite");
+    let fine = m
+        .simulate(&p, &xc0, &xd0, &u, &d, 300.0, 2000)
+        .expect("finite");
+    for (a, b) in coarse.xc.iter().flatten().zip(fine.xc.iter().flatten()) {
+        assert!((a - b).abs() < 1e-3, "{a} vs {b}");
+    }
+    // A benign parameter set keeps the caller's steps: the bound is far above 30 s.
+    let p_ref =
+        lbmpc::identification::reference_params(&m, &lbmpc::building::Building::office5()).unwrap();
+    let h_ref = lbmpc::transcription::CollocationModel::stable_step_s(&m, &p_ref).unwrap();
+    assert!(h_ref > 100.0, "reference bound {h_ref} s");
 }

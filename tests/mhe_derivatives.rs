@@ -4,7 +4,7 @@
 mod mhe_support;
 
 use lbmpc::mhe::{MheProblem, MheSettings};
-use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
+use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
 use lbmpc::nlp::{
     check_derivatives, ipopt_derivative_test, FdSettings, IpoptDerivativeTest, IpoptOptions, Nlp,
 };
@@ -21,6 +21,7 @@ fn loaded_problem(
     let settings = MheSettings::default();
     let mut p = MheProblem::new(model, &settings, intervals).expect("builds");
     let n = model.n_zones();
+    let (xs, ys) = (model.states(), model.measured());
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut xc = Vec::new();
     let mut xd = Vec::new();
@@ -30,9 +31,10 @@ fn loaded_problem(
             rng.random_range(0.0..800.0),
         ];
         d.extend((0..n).map(|_| rng.random_range(0.0..20_000.0)));
+        d.extend((0..n).map(|_| rng.random_range(0.0..600.0)));
         p.nlp.set_disturbance(l, &d);
         xc.push(
-            (0..n)
+            xs.continuous()
                 .map(|_| rng.random_range(20.0..25.0))
                 .collect::<Vec<_>>(),
         );
@@ -40,8 +42,9 @@ fn loaded_problem(
         let mut xdl = vec![t_sc];
         xdl.extend((0..n).map(|_| t_sc + rng.random_range(0.0..8.0)));
         xd.push(xdl);
-        for (s, &q) in p.meas[l].iter().enumerate() {
-            let v = if s < n { xc[l][s] } else { xd[l][s - n] };
+        let x: Vec<f64> = xc[l].iter().chain(&xd[l]).copied().collect();
+        for (j, &q) in p.meas[l].iter().enumerate() {
+            let v = x[ys.state_of(j)];
             p.nlp.set_quad_offset(q, -(v + rng.random_range(-0.3..0.3)));
         }
         if l < intervals {
@@ -82,12 +85,13 @@ fn loaded_problem(
 
 #[test]
 fn full_size_mhe_derivatives_match_finite_differences() {
-    for (seed, form) in [
-        (1, MapForm::Bounded),
-        (2, MapForm::ZoneAware),
-        (3, MapForm::Paper),
+    for (seed, form, zone) in [
+        (1, MapForm::Bounded, ZoneForm::OneNode),
+        (2, MapForm::ZoneAware, ZoneForm::OneNode),
+        (3, MapForm::Paper, ZoneForm::OneNode),
+        (6, MapForm::Bounded, ZoneForm::TwoNode),
     ] {
-        let model = mhe_support::office5_model(form);
+        let model = mhe_support::office5_model_with(form, zone);
         let (mut p, x, lambda) = loaded_problem(&model, 24, seed);
         assert_eq!(p.intervals, 24);
         assert!(
@@ -98,7 +102,7 @@ fn full_size_mhe_derivatives_match_finite_differences() {
         for obj_factor in [1.0, 0.3] {
             let r = check_derivatives(&mut p.nlp, &x, obj_factor, &lambda, &FdSettings::default())
                 .expect("check runs");
-            assert!(r.ok(1e-6, 1e-4), "{form:?}, σ {obj_factor}:\n{r}");
+            assert!(r.ok(1e-6, 1e-4), "{form:?} {zone}, σ {obj_factor}:\n{r}");
             assert!(r.jacobian.compared > 0 && r.hessian.compared > 0);
         }
     }
@@ -108,9 +112,15 @@ fn full_size_mhe_derivatives_match_finite_differences() {
 fn ipopt_derivative_checker_accepts_a_small_window() {
     // Ipopt's checker is slow on hundreds of variables (second order, forward
     // differences): two zones with one partition, M = 3.
-    for (seed, form) in [(4, MapForm::Bounded), (5, MapForm::Paper)] {
+    for (seed, form, zone) in [
+        (4, MapForm::Bounded, ZoneForm::OneNode),
+        (5, MapForm::Paper, ZoneForm::OneNode),
+        (7, MapForm::Bounded, ZoneForm::TwoNode),
+    ] {
         let mut spec = LearnedModelSpec::new(2, vec![(0, 1)], vec![1.0, 1.5], 0.3);
         spec.form = form;
+        spec.zone = zone;
+        spec.floor_areas_m2 = vec![150.0, 400.0];
         let model = LearnedModel::new(spec).expect("valid");
         let (mut p, x, _) = loaded_problem(&model, 3, seed);
         let report = ipopt_derivative_test(
@@ -120,7 +130,7 @@ fn ipopt_derivative_checker_accepts_a_small_window() {
             &IpoptDerivativeTest::default(),
         )
         .expect("derivative test runs");
-        assert_eq!(report.errors, 0, "{form:?}: {:#?}", report.flagged);
+        assert_eq!(report.errors, 0, "{form:?} {zone}: {:#?}", report.flagged);
     }
 }
 

@@ -24,7 +24,9 @@ fn estimator(horizon: usize, seed: u64) -> MovingHorizonEstimator {
 #[test]
 fn bad_inputs_are_errors_not_panics() {
     let mut mhe = estimator(4, 1);
-    let d = vec![28.0, 300.0, 1e3, 1e3, 1e3, 1e3, 1e3];
+    let d = vec![
+        28.0, 300.0, 1e3, 1e3, 1e3, 1e3, 1e3, 200.0, 200.0, 200.0, 200.0, 0.0,
+    ];
     let y = vec![22.0; 11];
     assert!(matches!(
         mhe.step(&y[..10], &d, None),

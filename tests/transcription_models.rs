@@ -3,7 +3,7 @@
 //! checks of the whole NLPs, and the size of the office5 MPC transcription.
 
 use lbmpc::building::Building;
-use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, SupplyHold};
+use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, SupplyHold, ZoneForm};
 use lbmpc::nlp::{
     check_derivatives, ipopt_derivative_test, solve, FdSettings, IpoptDerivativeTest, IpoptOptions,
     Nlp, StartPoint,
@@ -142,14 +142,19 @@ fn plant_collocation_reproduces_the_rk4_simulator() {
 }
 
 fn office5_learned(form: MapForm, hold: SupplyHold) -> LearnedModel {
-    let mut s = LearnedModelSpec::from_building(&Building::office5(), form);
+    office5_learned_with(form, hold, ZoneForm::OneNode)
+}
+
+fn office5_learned_with(form: MapForm, hold: SupplyHold, zone: ZoneForm) -> LearnedModel {
+    let mut s = LearnedModelSpec::from_building_with(&Building::office5(), form, zone);
     s.hold = hold;
     LearnedModel::new(s).unwrap()
 }
 
-/// Realistic learned-model disturbances [T_amb, GHI, Q_occ (5)] for node k.
+/// Realistic learned-model disturbances [T_amb, GHI, Q_occ (5), I_facade (5)] for node k.
 fn learned_disturbance(k: usize) -> Vec<f64> {
     let t = k as f64 / 12.0;
+    let sun = 250.0 + 200.0 * (t * 0.3).cos();
     vec![
         28.0 + 2.0 * (t * 0.5).sin(),
         400.0 + 300.0 * (t * 0.3).cos(),
@@ -158,6 +163,11 @@ fn learned_disturbance(k: usize) -> Vec<f64> {
         4000.0,
         2500.0,
         18000.0 + 2000.0 * t.sin(),
+        sun,
+        0.8 * sun,
+        1.2 * sun,
+        0.9 * sun,
+        0.0,
     ]
 }
 
@@ -173,8 +183,12 @@ fn plausible_params(model: &LearnedModel, seed: u64) -> Vec<f64> {
 
 #[test]
 fn learned_collocation_reproduces_its_forward_simulation() {
-    for hold in [SupplyHold::FirstOrder, SupplyHold::ZeroOrder] {
-        let model = office5_learned(MapForm::Bounded, hold);
+    for (hold, zone) in [
+        (SupplyHold::FirstOrder, ZoneForm::OneNode),
+        (SupplyHold::ZeroOrder, ZoneForm::OneNode),
+        (SupplyHold::FirstOrder, ZoneForm::TwoNode),
+    ] {
+        let model = office5_learned_with(MapForm::Bounded, hold, zone);
         let p = plausible_params(&model, 7);
         let k_n = 12;
         let inputs: Vec<Vec<f64>> = (0..k_n)
@@ -185,7 +199,10 @@ fn learned_collocation_reproduces_its_forward_simulation() {
             })
             .collect();
         let dist: Vec<Vec<f64>> = (0..=k_n).map(learned_disturbance).collect();
-        let xc0 = vec![23.0, 23.5, 24.0, 23.2, 22.8];
+        let mut xc0 = vec![23.0, 23.5, 24.0, 23.2, 22.8];
+        if zone == ZoneForm::TwoNode {
+            xc0.extend([24.0, 24.5, 25.0, 24.2, 23.8]);
+        }
         let xd0 = vec![14.0, 20.0, 14.0, 22.0, 14.0, 19.0];
         let reference = model
             .simulate(&p, &xc0, &xd0, &inputs, &dist, 300.0, 200)
@@ -224,8 +241,11 @@ fn learned_collocation_reproduces_its_forward_simulation() {
                 worst = worst.max((a - b).abs());
             }
         }
-        println!("learned {hold:?}: worst difference collocation vs RK4 = {worst:.2e} K");
-        assert!(worst < 1e-4, "{hold:?}: worst state difference {worst} K");
+        println!("learned {hold:?} {zone}: worst difference collocation vs RK4 = {worst:.2e} K");
+        assert!(
+            worst < 1e-4,
+            "{hold:?} {zone}: worst state difference {worst} K"
+        );
     }
 }
 
@@ -275,15 +295,20 @@ fn learned_free_nlp(model: &LearnedModel, k_n: usize, seed: u64) -> (Collocation
 
 #[test]
 fn learned_nlp_with_free_parameters_passes_derivative_checks() {
-    for form in [MapForm::Paper, MapForm::ZoneAware, MapForm::Bounded] {
-        let model = office5_learned(form, SupplyHold::FirstOrder);
+    for (form, zone) in [
+        (MapForm::Paper, ZoneForm::OneNode),
+        (MapForm::ZoneAware, ZoneForm::OneNode),
+        (MapForm::Bounded, ZoneForm::OneNode),
+        (MapForm::Bounded, ZoneForm::TwoNode),
+    ] {
+        let model = office5_learned_with(form, SupplyHold::FirstOrder, zone);
         let (mut nlp, x) = learned_free_nlp(&model, 6, 11);
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let lambda: Vec<f64> = (0..nlp.n_rows())
             .map(|_| rng.random_range(-3.0..3.0))
             .collect();
         let r = check_derivatives(&mut nlp, &x, 1.0, &lambda, &FdSettings::default()).unwrap();
-        assert!(r.ok(1e-6, 1e-4), "{form:?}:\n{r}");
+        assert!(r.ok(1e-6, 1e-4), "{form:?} {zone}:\n{r}");
     }
     // Ipopt's own checker on a small window (it is slow beyond a few hundred variables).
     let model = office5_learned(MapForm::Bounded, SupplyHold::FirstOrder);

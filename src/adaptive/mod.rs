@@ -185,7 +185,11 @@ impl AdaptiveController {
         settings: AdaptiveSettings,
         seed: u64,
     ) -> Result<Self, AdaptiveError> {
-        let model = LearnedModel::new(LearnedModelSpec::from_building(building, settings.form))?;
+        let model = LearnedModel::new(LearnedModelSpec::from_building_with(
+            building,
+            settings.form,
+            settings.zone,
+        ))?;
         let p0 = model.random_params(seed);
         Self::from_parts(model, settings, p0, seed)
     }
@@ -200,7 +204,11 @@ impl AdaptiveController {
         offline: &OfflineStart,
         disturbance: &dyn Fn(f64) -> Vec<f64>,
     ) -> Result<(Self, OfflineFit), AdaptiveError> {
-        let model = LearnedModel::new(LearnedModelSpec::from_building(building, settings.form))?;
+        let model = LearnedModel::new(LearnedModelSpec::from_building_with(
+            building,
+            settings.form,
+            settings.zone,
+        ))?;
         let p0 = model.random_params(seed);
         let fit = offline_fit(
             &model,

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::excitation::MultisineSettings;
 use crate::mhe::MheSettings;
-use crate::model::MapForm;
+use crate::model::{MapForm, ZoneForm};
 use crate::mpc::MpcSettings;
 
 /// Settings of the adaptive controller.
@@ -13,6 +13,9 @@ use crate::mpc::MpcSettings;
 pub struct AdaptiveSettings {
     /// The learned model's map form.
     pub form: MapForm,
+    /// The learned model's zone form (absent in states saved before it: one-node).
+    #[serde(default)]
+    pub zone: ZoneForm,
     /// The estimator.
     pub mhe: MheSettings,
     /// The economic MPC. Its input bounds are narrowed to the identification's trust
@@ -26,6 +29,7 @@ impl Default for AdaptiveSettings {
     fn default() -> Self {
         Self {
             form: MapForm::Bounded,
+            zone: ZoneForm::OneNode,
             mhe: MheSettings::default(),
             mpc: MpcSettings {
                 comfort_backoff_k: MpcSettings::LEARNED_COMFORT_BACKOFF_K,

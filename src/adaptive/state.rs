@@ -12,8 +12,9 @@ use crate::mpc::MpcSnapshot;
 use super::{AdaptiveController, AdaptiveError, AdaptiveSettings, InputRange};
 
 /// Version tag of the saved state (2: the identification's excitation, seed and trust
-/// region joined the state; 3: the RBC's reheat switches and dwell timers).
-pub const ADAPTIVE_STATE_SCHEMA: &str = "lbmpc.adaptive-state/3";
+/// region joined the state; 3: the RBC's reheat switches and dwell timers; 4: the learned
+/// model's data vector gained the facade irradiances, and the zone form joined the spec).
+pub const ADAPTIVE_STATE_SCHEMA: &str = "lbmpc.adaptive-state/4";
 
 /// The saved state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -18,7 +18,7 @@ use crate::adaptive::{
 use crate::excitation::MultisineSettings;
 use crate::identification::{IdentificationConfig, IdentificationScorer, ScoredSample};
 use crate::mhe::{DefenceCounts, MheEstimate, MheSettings};
-use crate::model::MapForm;
+use crate::model::{MapForm, ZoneForm};
 use crate::mpc::{ModelKind, MpcInput, MpcSettings};
 use crate::plant::{PlantMeasurement, Simulator};
 
@@ -124,6 +124,8 @@ fn run_phase(
 pub struct MheIdentification {
     /// The learned model's map form.
     pub form: MapForm,
+    /// The learned model's zone form.
+    pub zone: ZoneForm,
     /// MHE settings.
     pub settings: MheSettings,
     /// Offline start: fit the parameters to this historical log first (its weather and
@@ -135,6 +137,7 @@ impl Default for MheIdentification {
     fn default() -> Self {
         Self {
             form: MapForm::Bounded,
+            zone: ZoneForm::OneNode,
             settings: MheSettings::default(),
             offline: None,
         }
@@ -154,6 +157,7 @@ impl MheIdentification {
     fn adaptive_settings(&self, span: &PreControlSpan) -> AdaptiveSettings {
         AdaptiveSettings {
             form: self.form,
+            zone: self.zone,
             mhe: self.settings.clone(),
             mpc: LbmpcController::default_settings(),
             identification: Identification {

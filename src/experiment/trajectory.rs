@@ -178,8 +178,9 @@ impl TrajectoryWriter {
 pub const IDENTIFICATION_CSV: &str = "identification.csv";
 
 /// Writes the identification phase's per-sample states (measured, true, MHE estimate of
-/// every zone, T_sc and every T_sh, °C; an empty field where a measurement is missing) and
-/// the setpoints applied, so the file is also a BMS log for an offline start.
+/// every zone, T_sc and every T_sh, °C; an empty field where a measurement is missing), the
+/// two-node zone's estimated mass temperatures, and the setpoints applied, so the file is
+/// also a BMS log for an offline start.
 pub fn write_identification_csv(
     path: &Path,
     calendar: &Calendar,
@@ -196,13 +197,26 @@ pub fn write_identification_csv(
     for kind in ["meas", "true", "est"] {
         header.extend(states.iter().map(|s| format!("{s}_{kind}_c")));
     }
+    // The two-node zone's unmeasured mass temperatures, estimate only.
+    let mass = records
+        .first()
+        .is_some_and(|r| !r.estimate_mass_c.is_empty());
+    if mass {
+        header.extend(zones.iter().map(|z| format!("t_mass_{z}_est_c")));
+    }
     header.push("t_cs_set_c".into());
     header.extend(zones.iter().map(|z| format!("t_zs_set_c_{z}")));
     header.extend(["mhe_ms", "mhe_iterations", "mhe_status"].map(String::from));
     writeln!(out, "{}", header.join(",")).map_err(err)?;
     for r in records {
         let mut line = format!("{},{},{}", format_time(calendar, r.t_s), r.t_s, r.k);
-        for v in r.measured.iter().chain(&r.exact).chain(&r.estimate) {
+        for v in r
+            .measured
+            .iter()
+            .chain(&r.exact)
+            .chain(&r.estimate)
+            .chain(&r.estimate_mass_c)
+        {
             line.push(',');
             if v.is_finite() {
                 line.push_str(&format!("{v:.4}"));

@@ -328,7 +328,12 @@ pub fn offline_fit(
     let started = Instant::now();
     let dists: Vec<Vec<f64>> = log.samples.iter().map(|s| disturbance(s.t_s)).collect();
     let mut params = p0.to_vec();
-    let mut estimates: Vec<Vec<f64>> = log.samples.iter().map(|s| s.y.clone()).collect();
+    let ys = model.measured();
+    let mut estimates: Vec<Vec<f64>> = log
+        .samples
+        .iter()
+        .map(|s| ys.state_from(&s.y, None))
+        .collect();
     let initial_replay_rmse_k = replay_rmse(model, &params, log, &estimates, &dists, settings);
     let mut out = Vec::with_capacity(passes);
     for _ in 0..passes {

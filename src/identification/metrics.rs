@@ -26,8 +26,9 @@ pub struct PredictionRecord {
     pub rmse_t_sh_k: f64,
 }
 
-/// Predicts H = `inputs.len()` samples from the state x0 = [T_z, T_sc, T_sh] with `params`,
-/// the applied inputs and the measured disturbances, and compares with `exact` (H rows).
+/// Predicts H = `inputs.len()` samples from the state x0 (the model's layout) with `params`,
+/// the applied inputs and the measured disturbances, and compares the measured part
+/// [T_z, T_sc, T_sh] with `exact` (H rows).
 #[allow(clippy::too_many_arguments)]
 pub fn prediction_record(
     model: &LearnedModel,
@@ -40,11 +41,12 @@ pub fn prediction_record(
     dt_s: f64,
 ) -> PredictionRecord {
     let n = model.n_zones();
+    let (xs, ys) = (model.states(), model.measured());
     let h = inputs.len();
     let residuals: Vec<Vec<f64>> = match model.simulate(
         params,
-        &x0[..n],
-        &x0[n..],
+        &x0[xs.continuous()],
+        &x0[xs.discrete()],
         inputs,
         dists,
         dt_s,
@@ -52,9 +54,10 @@ pub fn prediction_record(
     ) {
         Ok(traj) => (1..=h)
             .map(|l| {
-                traj.xc[l]
+                let mut x = traj.xc[l].clone();
+                x.extend_from_slice(&traj.xd[l]);
+                ys.of_state(&x)
                     .iter()
-                    .chain(&traj.xd[l])
                     .zip(&exact[l - 1])
                     .map(|(p, e)| p - e)
                     .collect()

@@ -125,9 +125,13 @@ pub struct IdentificationSample {
     /// Noise-free states.
     #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub exact: Vec<f64>,
-    /// MHE estimate of the states at k.
+    /// MHE estimate of the measured states at k (the layout of `measured`).
     #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub estimate: Vec<f64>,
+    /// MHE estimate of the unmeasured mass temperatures at k, °C (two-node zone; empty
+    /// for the one-node zone).
+    #[serde(default, deserialize_with = "crate::nan_as_null::vec")]
+    pub estimate_mass_c: Vec<f64>,
     /// Applied input u_k.
     #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub input: Vec<f64>,
@@ -161,11 +165,72 @@ pub struct StartRmse {
     pub t_sh: f64,
 }
 
+/// One day of prediction starts, scored.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DayScore {
+    /// Day of the run, 0 for the first.
+    pub day: usize,
+    /// Prediction starts scored that day.
+    pub starts: usize,
+    /// Median zones-and-T_sc RMSE over them, K (a start whose prediction left the finite
+    /// numbers counts as infinite).
+    #[serde(deserialize_with = "crate::nan_as_null::f64")]
+    pub median_rmse_k: f64,
+    /// Share of them under the convergence threshold.
+    pub share_below_threshold: f64,
+}
+
+/// Per day, the median RMSE and the share under `threshold_k` of `rmse` (one per start,
+/// `starts_per_day` to a day); NaN counts as above any threshold.
+pub fn daily_scores(rmse: &[f64], starts_per_day: usize, threshold_k: f64) -> Vec<DayScore> {
+    rmse.chunks(starts_per_day.max(1))
+        .enumerate()
+        .map(|(day, c)| DayScore {
+            day,
+            starts: c.len(),
+            median_rmse_k: median(c),
+            share_below_threshold: c.iter().filter(|&&r| r < threshold_k).count() as f64
+                / c.len() as f64,
+        })
+        .collect()
+}
+
+/// Median with NaN as +∞ (NaN for an empty slice).
+fn median(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut s: Vec<f64> = v
+        .iter()
+        .map(|&x| if x.is_nan() { f64::INFINITY } else { x })
+        .collect();
+    s.sort_by(f64::total_cmp);
+    let m = s.len() / 2;
+    if s.len() % 2 == 1 {
+        s[m]
+    } else {
+        0.5 * (s[m - 1] + s[m])
+    }
+}
+
+/// Median RMSE of the starts in each hour of the day, from each start's time of day in s.
+pub fn rmse_by_hour(rmse: &[f64], start_time_of_day_s: impl Fn(usize) -> f64) -> Vec<f64> {
+    let mut hours: Vec<Vec<f64>> = vec![Vec::new(); 24];
+    for (k, &r) in rmse.iter().enumerate() {
+        let h = (start_time_of_day_s(k).rem_euclid(86_400.0) / 3600.0) as usize;
+        hours[h.min(23)].push(r);
+    }
+    hours.iter().map(|h| median(h)).collect()
+}
+
 /// The serialisable summary of a run (the runner puts it under `identification`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IdentificationReport {
     /// Model form identified.
     pub form: MapForm,
+    /// Zone form identified (absent in reports written before it: one-node).
+    #[serde(default)]
+    pub zone: crate::model::ZoneForm,
     /// Samples run.
     pub samples: usize,
     /// Prediction horizon H.
@@ -184,6 +249,15 @@ pub struct IdentificationReport {
     pub residuals: Vec<OutputResiduals>,
     /// 4-hour RMSE of every prediction start.
     pub rmse_by_start: Vec<StartRmse>,
+    /// Per day of prediction starts (every start scored): the median 4-hour RMSE of the
+    /// zones and T_sc, and the share of starts under the convergence threshold. Absent in
+    /// reports written before it.
+    #[serde(default)]
+    pub daily: Vec<DayScore>,
+    /// Median zones-and-T_sc RMSE of the starts in each hour of the day (24 entries, local
+    /// standard time; NaN, serialised as null, where an hour has no start).
+    #[serde(default, deserialize_with = "crate::nan_as_null::vec")]
+    pub rmse_by_hour_k: Vec<f64>,
     /// MHE solve statistics over all samples.
     pub mhe: MheSolveSpread,
     /// Final parameter estimate.

@@ -124,7 +124,7 @@ pub struct LearnedPlant {
 }
 
 impl LearnedPlant {
-    /// The model with `params`, starting at state `x0` = [T_z, T_sc, T_sh] at `t0_s`,
+    /// The model with `params`, starting at state `x0` (the model's layout) at `t0_s`,
     /// with noise σ `noise_std_k` drawn from `seed`.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
@@ -170,16 +170,24 @@ impl LearnedPlant {
     }
 
     fn sample(&mut self) -> StateSample {
-        let measured = self
-            .x
+        let exact = self.model.measured().of_state(&self.x);
+        let measured = exact
             .iter()
             .map(|v| v + self.noise.sample(&mut self.rng))
             .collect();
         StateSample {
             t_s: self.t_s,
             measured,
-            exact: self.x.clone(),
+            exact,
         }
+    }
+}
+
+impl LearnedPlant {
+    /// The true state x (the model's layout, mass temperatures included for the two-node
+    /// zone), which the measurements only partly show.
+    pub fn state(&self) -> &[f64] {
+        &self.x
     }
 }
 

@@ -4,7 +4,10 @@
 //!
 //! RC part from the plant's geometry (§4): C_i = C_a,i + 0.1 C_m,i (air plus the fast part
 //! of the furniture), U_ij = UA_ij, U_i0 = UA_win,i + UA_wall,i (0.05 kW/K for interior
-//! zones), A_i = 0.5 · SHGC · A_win,i. Networks hand-set to act like the PI loops: the
+//! zones), A_i = 0.5 · SHGC · A_win,i. The two-node zone takes the plant's mass node as it
+//! is: C_i = C_a,i, C_m,i, U_am,i = UA_am,i, A_i = f_s SHGC A_win,i,
+//! A_m,i = (1 − f_s) SHGC A_win,i, f_q,i = f_q (its U_i0 keeps the wall, which the plant
+//! couples to the mass instead). Networks hand-set to act like the PI loops: the
 //! cooling net moves T_sc half-way to T_cs per sample, pulled slightly towards T_mix; each
 //! reheat net opens σ(·) as T_zs,i exceeds T_z,i (`bounded` and `zone-aware` forms) or
 //! T_sh,i (`paper`).
@@ -22,11 +25,22 @@ pub fn reference_params(
     let l = *model.layout();
     let n = l.n_zones;
     let mut p = vec![0.0; l.n_params];
+    let two_node = l.n_mass > 0;
     for i in 0..n {
-        p[l.c_mj_per_k + i] = (pp.c_a_j_per_k[i] + 0.1 * pp.c_m_j_per_k[i]) / 1e6;
         let u_amb = (pp.ua_win_w_per_k[i] + pp.ua_wall_w_per_k[i]) / 1e3;
         p[l.u_amb_kw_per_k + i] = if u_amb > 0.0 { u_amb } else { 0.05 };
-        p[l.a_m2 + i] = 0.5 * pp.shgc * pp.a_win_m2[i];
+        let q_sol_per_w_m2 = pp.shgc * pp.a_win_m2[i];
+        if two_node {
+            p[l.c_mj_per_k + i] = pp.c_a_j_per_k[i] / 1e6;
+            p[l.a_m2 + i] = pp.solar_fraction_air * q_sol_per_w_m2;
+            p[l.c_m_mj_per_k + i] = pp.c_m_j_per_k[i] / 1e6;
+            p[l.u_am_kw_per_k + i] = pp.ua_am_w_per_k[i] / 1e3;
+            p[l.a_m_m2 + i] = (1.0 - pp.solar_fraction_air) * q_sol_per_w_m2;
+            p[l.f_q + i] = pp.gain_fraction_air;
+        } else {
+            p[l.c_mj_per_k + i] = (pp.c_a_j_per_k[i] + 0.1 * pp.c_m_j_per_k[i]) / 1e6;
+            p[l.a_m2 + i] = 0.5 * q_sol_per_w_m2;
+        }
     }
     for (e, &(a, b)) in model.spec().edges.iter().enumerate() {
         let ua = pp

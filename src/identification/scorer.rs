@@ -44,6 +44,8 @@ pub struct IdentificationScorer {
     dt_s: f64,
     config: IdentificationConfig,
     k: usize,
+    /// Time of the first sample, s.
+    t0_s: f64,
     pending: VecDeque<Pending>,
     exact_hist: VecDeque<Vec<f64>>,
     predictions: Vec<super::PredictionRecord>,
@@ -72,6 +74,7 @@ impl IdentificationScorer {
             dt_s,
             config: config.clone(),
             k: 0,
+            t0_s: 0.0,
             pending: VecDeque::with_capacity(h + 1),
             exact_hist: VecDeque::with_capacity(h + 1),
             predictions: Vec::new(),
@@ -91,6 +94,9 @@ impl IdentificationScorer {
         let (k, h) = (self.k, self.config.prediction_horizon);
         let est = s.estimate;
         let state = est.state();
+        if k == 0 {
+            self.t0_s = s.t_s;
+        }
         if est.status.is_some() {
             self.solves.push((
                 est.wall_time.as_secs_f64() * 1e3,
@@ -104,7 +110,8 @@ impl IdentificationScorer {
                 t_s: s.t_s,
                 measured: s.measured.to_vec(),
                 exact: s.exact.to_vec(),
-                estimate: state.clone(),
+                estimate: self.model.measured().of_state(&state),
+                estimate_mass_c: state[self.model.states().t_m()].to_vec(),
                 input: s.input.to_vec(),
                 iterations: est.iterations,
                 wall_ms: est.wall_time.as_secs_f64() * 1e3,
@@ -162,6 +169,7 @@ impl IdentificationScorer {
             residual_stats(&self.predictions, from, n, c.prediction_horizon);
         let report = IdentificationReport {
             form: self.model.spec().form,
+            zone: self.model.spec().zone,
             samples: self.k,
             prediction_horizon: c.prediction_horizon,
             convergence_threshold_k: c.convergence_threshold_k,
@@ -180,6 +188,14 @@ impl IdentificationScorer {
                     t_sh: r.rmse_t_sh_k,
                 })
                 .collect(),
+            daily: super::daily_scores(
+                &rmse,
+                (86_400.0 / self.dt_s).round() as usize,
+                c.convergence_threshold_k,
+            ),
+            rmse_by_hour_k: super::rmse_by_hour(&rmse, |k| {
+                self.t0_s + self.predictions[k].start as f64 * self.dt_s
+            }),
             mhe: mhe_solve_spread(&self.solves),
             final_params,
         };

@@ -102,6 +102,7 @@ impl MheDefences {
             huber_delta_k: None,
             gate_k: Some(StateWeights {
                 zone: 1.5,
+                mass: 1.0, // unmeasured: never gated
                 t_sc: 3.0,
                 t_sh: 4.0,
             }),
@@ -307,7 +308,7 @@ impl DefenceState {
             if !v.is_finite() {
                 continue;
             }
-            if (*v - p[i]).abs() <= g.for_state(i, n_zones) {
+            if (*v - p[i]).abs() <= g.for_measured(i, n_zones) {
                 self.gated_run[i] = 0;
             } else if self.gated_run[i] < s.gate_max_consecutive {
                 *v = f64::NAN;

@@ -4,13 +4,22 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::learned::ParamGroup;
+use crate::model::learned::{ParamGroup, StateKind};
 
-/// One value per state group: zone temperatures, cooling supply T_sc, reheat supplies T_sh.
+fn one() -> f64 {
+    1.0
+}
+
+/// One value per state group: zone temperatures, the two-node zone's mass temperatures,
+/// cooling supply T_sc, reheat supplies T_sh.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StateWeights {
     /// Zone temperatures T_z,i.
     pub zone: f64,
+    /// Mass temperatures T_m,i (two-node zone; unmeasured, so unused in Pv and the gate).
+    /// Absent in settings saved before the two-node zone: 1.
+    #[serde(default = "one")]
+    pub mass: f64,
     /// Cooling-coil supply temperature T_sc.
     pub t_sc: f64,
     /// Reheat supply temperatures T_sh,i.
@@ -22,24 +31,35 @@ impl StateWeights {
     pub fn uniform(v: f64) -> Self {
         Self {
             zone: v,
+            mass: v,
             t_sc: v,
             t_sh: v,
         }
     }
 
-    /// The value for state index `s` of x = [T_z (n), T_sc, T_sh (n)].
-    pub fn for_state(&self, s: usize, n_zones: usize) -> f64 {
-        if s < n_zones {
+    /// The value for a kind of state.
+    pub fn for_kind(&self, kind: StateKind) -> f64 {
+        match kind {
+            StateKind::Zone => self.zone,
+            StateKind::Mass => self.mass,
+            StateKind::CoolingSupply => self.t_sc,
+            StateKind::ReheatSupply => self.t_sh,
+        }
+    }
+
+    /// The value for entry j of the measurement y = [T_z (n), T_sc, T_sh (n)].
+    pub fn for_measured(&self, j: usize, n_zones: usize) -> f64 {
+        if j < n_zones {
             self.zone
-        } else if s == n_zones {
+        } else if j == n_zones {
             self.t_sc
         } else {
             self.t_sh
         }
     }
 
-    pub(super) fn values(&self) -> [f64; 3] {
-        [self.zone, self.t_sc, self.t_sh]
+    pub(super) fn values(&self) -> [f64; 4] {
+        [self.zone, self.mass, self.t_sc, self.t_sh]
     }
 }
 
@@ -54,6 +74,16 @@ pub struct GroupValues {
     pub aperture: f64,
     /// Network weights.
     pub network: f64,
+    /// Mass capacitances C_m,i (two-node zone; absent in settings saved before it: 1).
+    #[serde(default = "one")]
+    pub mass_capacitance: f64,
+    /// Air–mass conductances U_am,i (two-node zone; absent before it: 1).
+    #[serde(default = "one")]
+    pub mass_coupling: f64,
+    /// Shares f_q,i of the internal gains reaching the air (two-node zone; absent before
+    /// it: 1).
+    #[serde(default = "one")]
+    pub gain_share: f64,
 }
 
 impl GroupValues {
@@ -64,15 +94,21 @@ impl GroupValues {
             ParamGroup::Conductance => self.conductance,
             ParamGroup::Aperture => self.aperture,
             ParamGroup::Network => self.network,
+            ParamGroup::MassCapacitance => self.mass_capacitance,
+            ParamGroup::MassCoupling => self.mass_coupling,
+            ParamGroup::GainShare => self.gain_share,
         }
     }
 
-    pub(super) fn values(&self) -> [f64; 4] {
+    pub(super) fn values(&self) -> [f64; 7] {
         [
             self.capacitance,
             self.conductance,
             self.aperture,
             self.network,
+            self.mass_capacitance,
+            self.mass_coupling,
+            self.gain_share,
         ]
     }
 }

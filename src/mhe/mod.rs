@@ -37,7 +37,8 @@ const PREDICTION_SUBSTEPS: usize = 10;
 pub struct MheEstimate {
     /// Index of the sample (0 for the first one given to the estimator).
     pub sample: usize,
-    /// Zone temperatures T_z,i at t_k, °C.
+    /// Continuous states at t_k, °C: zone temperatures T_z,i, then (two-node zone) the
+    /// mass temperatures T_m,i.
     pub xc: Vec<f64>,
     /// [T_sc, T_sh,1..n] at t_k, °C.
     pub xd: Vec<f64>,
@@ -62,7 +63,7 @@ pub struct MheEstimate {
 }
 
 impl MheEstimate {
-    /// The state x = [T_z (n), T_sc, T_sh (n)].
+    /// The state x = [x_c, x_d] in the model's layout (`LearnedModel::states`).
     pub fn state(&self) -> Vec<f64> {
         let mut x = self.xc.clone();
         x.extend_from_slice(&self.xd);
@@ -295,11 +296,13 @@ impl MovingHorizonEstimator {
             (Some(u), Some(x_prev)) => self.predict(x_prev, u),
             _ => None,
         };
+        let ys = self.model.measured();
+        let predicted_y = prediction.as_deref().map(|x| ys.of_state(x));
         // Defences on the raw data: stuck sensors and outliers become missing values.
         let defs = self.settings.defences.clone();
-        let mut y_eff = self.defence.screen_stuck(&defs, y, prediction.as_deref());
+        let mut y_eff = self.defence.screen_stuck(&defs, y, predicted_y.as_deref());
         self.defence
-            .gate(&defs, &mut y_eff, prediction.as_deref(), n);
+            .gate(&defs, &mut y_eff, predicted_y.as_deref(), n);
         let y = y_eff.as_slice();
         self.window.push(
             WindowNode {
@@ -309,7 +312,16 @@ impl MovingHorizonEstimator {
             u_prev,
         );
         let intervals = self.window.intervals();
-        let guess_new = fill_missing(y, prediction.as_deref(), n);
+        // The new node's guess: the measurement, missing entries and the unmeasured mass
+        // temperatures from the prediction (or the previous estimate's mass).
+        let mass_hint = prediction
+            .as_deref()
+            .or(self.prev_nodes.last().map(|x| x.as_slice()))
+            .map(|x| x[xs.t_m()].to_vec());
+        let guess_new = ys.state_from(
+            &fill_missing(y, predicted_y.as_deref(), n),
+            mass_hint.as_deref(),
+        );
         if intervals == 0 {
             self.prev_nodes = vec![guess_new.clone()];
             self.prev_start = sample;
@@ -338,7 +350,12 @@ impl MovingHorizonEstimator {
             .checked_sub(self.prev_start)
             .and_then(|i| self.prev_nodes.get(i))
             .cloned()
-            .unwrap_or_else(|| fill_missing(&self.window.node(0).y, None, n));
+            .unwrap_or_else(|| {
+                // No estimate yet: no prior on the unmeasured mass (NaN drops its term).
+                let mut x = self.state_guess(0);
+                x[xs.t_m()].fill(f64::NAN);
+                x
+            });
         self.load(intervals, &x_bar);
 
         let warm = self.settings.warm_start
@@ -380,7 +397,7 @@ impl MovingHorizonEstimator {
                             if l == intervals {
                                 guess_new.clone()
                             } else {
-                                fill_missing(&self.window.node(l).y, None, n)
+                                state_guess(&self.model, &self.window.node(l).y)
                             }
                         })
                 })
@@ -428,7 +445,8 @@ impl MovingHorizonEstimator {
         }
         let (x_new, nodes) = if let (true, Some((nodes, p_new))) = (accepted, candidate) {
             if let Some(delta) = defs.huber_delta_k {
-                self.defence.counts.robustified_residuals += nodes[intervals]
+                self.defence.counts.robustified_residuals += ys
+                    .of_state(&nodes[intervals])
                     .iter()
                     .zip(y)
                     .filter(|(x, y)| y.is_finite() && (*x - *y).abs() > delta)
@@ -451,7 +469,7 @@ impl MovingHorizonEstimator {
                         .checked_sub(self.prev_start)
                         .and_then(|i| self.prev_nodes.get(i))
                         .cloned()
-                        .unwrap_or_else(|| fill_missing(&self.window.node(l).y, None, n))
+                        .unwrap_or_else(|| self.state_guess(l))
                 })
                 .collect();
             nodes.push(guess_new.clone());
@@ -465,9 +483,7 @@ impl MovingHorizonEstimator {
                 }
                 self.defence.counts.restores += 1;
                 self.defence.consecutive_failures = 0;
-                nodes = (0..=intervals)
-                    .map(|l| fill_missing(&self.window.node(l).y, None, n))
-                    .collect();
+                nodes = (0..=intervals).map(|l| self.state_guess(l)).collect();
             }
             (guess_new, nodes)
         };
@@ -526,6 +542,7 @@ impl MovingHorizonEstimator {
     /// `nodes`, against the current p̂ (see the module `defences`).
     fn judge_update(&self, nodes: &[Vec<f64>], p_new: &[f64], intervals: usize) -> Verdict {
         let n = self.model.n_zones();
+        let (xs, ys) = (self.model.states(), self.model.measured());
         let defs = &self.settings.defences;
         let meas: Vec<Vec<f64>> = (1..=intervals)
             .map(|l| self.window.node(l).y.clone())
@@ -535,8 +552,8 @@ impl MovingHorizonEstimator {
             let dist: Vec<&[f64]> = (0..intervals).map(|l| &self.window.node(l).d[..]).collect();
             match self.model.simulate(
                 p,
-                &nodes[0][..n],
-                &nodes[0][n..],
+                &nodes[0][xs.continuous()],
+                &nodes[0][xs.discrete()],
                 &inputs,
                 &dist,
                 self.settings.dt_s,
@@ -547,7 +564,7 @@ impl MovingHorizonEstimator {
                         .map(|k| {
                             let mut x = t.xc[k].clone();
                             x.extend_from_slice(&t.xd[k]);
-                            x
+                            ys.of_state(&x)
                         })
                         .collect();
                     let r = defences::rmse_zones_tsc(&pred, &meas, n);
@@ -571,8 +588,8 @@ impl MovingHorizonEstimator {
             let dist = vec![d_last; steps];
             match self.model.simulate(
                 p,
-                &x_last[..n],
-                &x_last[n..],
+                &x_last[xs.continuous()],
+                &x_last[xs.discrete()],
                 &inputs,
                 &dist,
                 self.settings.dt_s,
@@ -619,7 +636,7 @@ impl MovingHorizonEstimator {
             for (st, (&q, &y)) in problem.meas[l].iter().zip(&node.y).enumerate() {
                 if y.is_finite() {
                     nlp.set_quad_offset(q, -y);
-                    nlp.set_quad_weight(q, s.pv.for_state(st, n));
+                    nlp.set_quad_weight(q, s.pv.for_measured(st, n));
                     nlp.set_quad_huber(q, s.defences.huber_delta_k);
                 } else {
                     nlp.set_quad_offset(q, 0.0);
@@ -638,10 +655,11 @@ impl MovingHorizonEstimator {
                 }
             }
         }
+        let xs = self.model.states();
         for (st, (&q, &xb)) in problem.arrival.iter().zip(x_bar).enumerate() {
             if xb.is_finite() {
                 nlp.set_quad_offset(q, -xb);
-                nlp.set_quad_weight(q, s.px.for_state(st, n));
+                nlp.set_quad_weight(q, s.px.for_kind(xs.kind(st)));
             } else {
                 nlp.set_quad_offset(q, 0.0);
                 nlp.set_quad_weight(q, 0.0);
@@ -677,13 +695,18 @@ impl MovingHorizonEstimator {
         let (z_lo, z_hi) = self.settings.zone_bounds_c;
         let (s_lo, s_hi) = self.settings.supply_bounds_c;
         for (i, v) in x.iter_mut().enumerate() {
-            *v = if xs.t_z().contains(&i) {
+            *v = if xs.continuous().contains(&i) {
                 v.clamp(z_lo, z_hi)
             } else {
                 v.clamp(s_lo, s_hi)
             };
         }
         Some(x)
+    }
+
+    /// A state guess for window node l from its measurement alone.
+    fn state_guess(&self, l: usize) -> Vec<f64> {
+        state_guess(&self.model, &self.window.node(l).y)
     }
 }
 
@@ -693,6 +716,14 @@ struct Verdict {
     accept: bool,
     /// Window replay RMSE of the zones and T_sc with the new parameters, K.
     replay_rmse_k: f64,
+}
+
+/// A state guess from a measurement alone (gaps filled; each mass temperature at its
+/// zone's air temperature).
+fn state_guess(model: &LearnedModel, y: &[f64]) -> Vec<f64> {
+    model
+        .measured()
+        .state_from(&fill_missing(y, None, model.n_zones()), None)
 }
 
 /// The measurement with its missing entries taken from `fallback`, or, without one, from

@@ -1,9 +1,11 @@
 //! The MHE's NLP over the generic transcription (docs/design.md §7), for one window length.
 //!
-//! min ‖x_0 − x̄‖²_Px + Σ_j Pp_j ((p_j − p̂_j)/s_j)² + Σ_{l=0..M} ‖y_l − x_l‖²_Pv
+//! min ‖x_0 − x̄‖²_Px + Σ_j Pp_j ((p_j − p̂_j)/s_j)² + Σ_{l=0..M} ‖y_l − h(x_l)‖²_Pv
 //!     + Σ_{l=0..M−1} ‖w_l‖²_Pw
+//! (h(x) picks the measured states: all of them for the one-node zone, all but the mass
+//! temperatures for the two-node zone)
 //! s.t. the model with additive noise w_l on every state at each interval end,
-//!      zone 5-45 °C (nodes and collocation points), supply 0-60 °C (nodes),
+//!      zone and mass 5-45 °C (nodes and collocation points), supply 0-60 °C (nodes),
 //!      T_sc,l ≤ T_mix,l and T_sc,l ≤ T_sh,i,l at every node, the parameter bounds of §7.
 //!
 //! Every term is a quadratic objective term, a linear row or a routed model output; the data
@@ -25,9 +27,10 @@ pub struct MheProblem {
     pub intervals: usize,
     /// Zone count n.
     pub n_zones: usize,
-    /// Measurement terms `meas[l][s]` of node l and state s of x = [T_z, T_sc, T_sh].
+    /// Measurement terms `meas[l][j]` of node l and measured quantity j of
+    /// y = [T_z, T_sc, T_sh].
     pub meas: Vec<Vec<QuadId>>,
-    /// Arrival-cost terms of the first node's states.
+    /// Arrival-cost terms of the first node's states (every state, mass nodes included).
     pub arrival: Vec<QuadId>,
     /// Parameter-regularisation terms, one per parameter.
     pub param_reg: Vec<QuadId>,
@@ -55,20 +58,28 @@ impl MheProblem {
         let inf = f64::INFINITY;
         let (z_lo, z_hi) = settings.zone_bounds_c;
         let (s_lo, s_hi) = settings.supply_bounds_c;
-        for i in 0..n {
+        let xs = model.states();
+        let ys = model.measured();
+        // Zone air and mass temperatures share the zone bounds.
+        for i in xs.continuous() {
             b.set_xc_bounds_everywhere(i, z_lo, z_hi);
         }
         let mut meas = Vec::with_capacity(intervals + 1);
         for l in 0..=intervals {
             let x = b.layout().node_states(l);
-            for &s in &x[n..] {
+            for &s in &x[xs.discrete()] {
                 b.set_bounds(s, s_lo, s_hi);
             }
+            // One term per measured quantity y_j = x_{state_of(j)}; mass nodes have none.
             meas.push(
-                x.iter()
-                    .enumerate()
-                    .map(|(s, &src)| {
-                        b.add_objective_quadratic(&[(src, 1.0)], 0.0, settings.pv.for_state(s, n))
+                (0..ys.len())
+                    .map(|j| {
+                        let src = x[ys.state_of(j)];
+                        b.add_objective_quadratic(
+                            &[(src, 1.0)],
+                            0.0,
+                            settings.pv.for_measured(j, n),
+                        )
                     })
                     .collect(),
             );
@@ -77,9 +88,9 @@ impl MheProblem {
             let r = b.add_row(&[], -inf, 0.0, Some((l, "t_mix", 0)));
             b.route_to_row(e, HvacOutputs::T_SC, r, 1.0);
             b.route_to_row(e, HvacOutputs::T_MIX, r, -1.0);
-            for i in 0..n {
+            for (i, sh) in xs.t_sh().enumerate() {
                 b.add_row(
-                    &[(x[n + 1 + i], 1.0), (x[n], -1.0)],
+                    &[(x[sh], 1.0), (x[xs.t_sc()], -1.0)],
                     0.0,
                     inf,
                     Some((l, "t_sh_lo", i)),
@@ -91,13 +102,13 @@ impl MheProblem {
             .iter()
             .enumerate()
             .map(|(s, &src)| {
-                b.add_objective_quadratic(&[(src, 1.0)], 0.0, settings.px.for_state(s, n))
+                b.add_objective_quadratic(&[(src, 1.0)], 0.0, settings.px.for_kind(xs.kind(s)))
             })
             .collect();
         for k in 0..intervals {
-            for s in 0..2 * n + 1 {
+            for s in 0..xs.len() {
                 let w = b.layout().noise_terms(k, s);
-                b.add_objective_quadratic(&w, 0.0, settings.pw.for_state(s, n));
+                b.add_objective_quadratic(&w, 0.0, settings.pw.for_kind(xs.kind(s)));
             }
         }
         let (p_lo, p_hi) = model.param_bounds();
@@ -117,7 +128,7 @@ impl MheProblem {
         })
     }
 
-    /// The 2n + 1 state sources of node l, x = [T_z (n), T_sc, T_sh (n)].
+    /// The state sources of node l, in the model's state layout.
     pub fn node_states(&self, l: usize) -> Vec<Src> {
         self.nlp.layout().node_states(l)
     }

@@ -7,6 +7,8 @@ mod map;
 pub mod mlp;
 
 pub use hvac::{HvacModel, HvacOutputs};
-pub use learned::{LearnedModel, LearnedModelSpec, MapForm, SupplyHold, UnknownMapForm};
+pub use learned::{
+    LearnedModel, LearnedModelSpec, MapForm, SupplyHold, UnknownMapForm, UnknownZoneForm, ZoneForm,
+};
 pub use map::SmoothMap;
 pub use mlp::Mlp;

@@ -248,7 +248,8 @@ impl ForecastView<'_> {
             .collect()
     }
 
-    /// LBMPC's forecast: the learned model's data vector [T_amb, GHI, Q_occ] at every node.
+    /// LBMPC's forecast: the learned model's data vector [T_amb, GHI, Q_occ, I_facade] at
+    /// every node.
     pub fn learned_mpc_forecast(&self) -> MpcForecast {
         MpcForecast {
             disturbances: (0..self.n_nodes())
@@ -257,6 +258,7 @@ impl ForecastView<'_> {
                         self.t_amb_c(l),
                         self.ghi_w_per_m2(l),
                         self.q_occ_w(l),
+                        self.facade_w_per_m2(l),
                     )
                 })
                 .collect(),

@@ -91,12 +91,15 @@ impl Site {
             .internal_gains_into(t_s, &self.params.floor_area_m2, out);
     }
 
-    /// The learned model's disturbance vector d = [T_amb, GHI, Q_occ (n)] at `t_s`.
+    /// The learned model's disturbance vector d = [T_amb, GHI, Q_occ (n), I_facade (n)] at
+    /// `t_s` (docs/design.md §5.1).
     pub fn learned_disturbance(&self, t_s: f64) -> Vec<f64> {
         let w = self.weather().at(t_s);
         let mut q = vec![0.0; self.n_zones()];
         self.internal_gains_into(t_s, &mut q);
-        crate::model::learned::Disturbances::pack(w.t_amb_c, w.ghi_w_per_m2, &q)
+        let mut facade = vec![0.0; self.n_zones()];
+        self.facade_irradiances_into(t_s, &mut facade);
+        crate::model::learned::Disturbances::pack(w.t_amb_c, w.ghi_w_per_m2, &q, &facade)
     }
 
     /// The known forecast at `n_nodes` nodes t0_s + l·dt_s (every column both models

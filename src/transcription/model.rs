@@ -36,4 +36,11 @@ pub trait CollocationModel {
     fn discrete(&self) -> Option<SharedMap>;
     /// Output map at a node.
     fn outputs(&self) -> SharedMap;
+    /// The longest explicit (RK4) step, s, that keeps the forward simulation with these
+    /// parameters stable, if the model can bound it (`None`: no bound known). The
+    /// collocation itself is implicit and needs none; the simulations for starting points
+    /// and predictions take at least as many steps as this asks.
+    fn stable_step_s(&self, _params: &[f64]) -> Option<f64> {
+        None
+    }
 }

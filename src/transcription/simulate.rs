@@ -53,6 +53,12 @@ pub fn simulate(
 ) -> Trajectory {
     let dims = model.dims();
     let (n_xc, n_xd, n_u, n_p) = (dims.n_xc, dims.n_xd, dims.n_u, dims.n_p);
+    // A stiff parameter set (e.g. a tiny capacitance on a large conductance) needs shorter
+    // steps than the caller's: take as many as the model's stability bound asks.
+    let substeps = match model.stable_step_s(params) {
+        Some(h_max) if h_max > 0.0 => substeps.max(rk4_substeps(taus, dt_s, h_max, 1)),
+        _ => substeps,
+    };
     let rhs = model.rhs();
     let discrete = model.discrete();
     let mut xc = vec![xc0.to_vec()];

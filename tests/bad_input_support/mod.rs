@@ -90,6 +90,11 @@ pub fn learned_instance(horizon: usize) -> MpcInstance {
     xd.extend(vec![17.0; n]);
     let mut d = vec![30.0, 500.0];
     d.extend(b.zones.iter().map(|z| 8.0 * z.floor_area_m2));
+    d.extend(
+        b.zones
+            .iter()
+            .map(|z| if z.is_perimeter() { 300.0 } else { 0.0 }),
+    );
     let f = forecast(horizon, d);
     let mut u_prev = vec![18.0];
     u_prev.extend(vec![12.0; n]);

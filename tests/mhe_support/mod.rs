@@ -5,7 +5,7 @@
 use lbmpc::building::Building;
 use lbmpc::excitation::Multisine;
 use lbmpc::identification::{reference_params, IdentificationPlant, LearnedPlant};
-use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
+use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
 use lbmpc::site::Site;
 use lbmpc::weather::{Calendar, Weather};
 
@@ -19,6 +19,16 @@ pub fn office5_model(form: MapForm) -> LearnedModel {
     LearnedModel::new(LearnedModelSpec::from_building(&Building::office5(), form)).expect("valid")
 }
 
+/// The office5 learned model of a form and zone form.
+pub fn office5_model_with(form: MapForm, zone: ZoneForm) -> LearnedModel {
+    LearnedModel::new(LearnedModelSpec::from_building_with(
+        &Building::office5(),
+        form,
+        zone,
+    ))
+    .expect("valid")
+}
+
 /// The office5 site with the embedded June weather.
 pub fn site() -> Site {
     Site::new(Weather::embedded_june_miami(), Building::office5()).expect("office5 is valid")
@@ -30,6 +40,7 @@ pub fn learned_plant(model: &LearnedModel, seed: u64) -> LearnedPlant {
     let mut x0 = vec![23.0; n];
     x0.push(16.0);
     x0.extend(vec![17.0; n]);
+    let x0 = model.measured().state_from(&x0, None);
     let p = reference_params(model, &Building::office5()).expect("valid building");
     LearnedPlant::new(model.clone(), p, site(), x0, june_1(), 300.0, 0.2, seed).expect("valid")
 }

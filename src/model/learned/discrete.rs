@@ -108,10 +108,11 @@ impl NetUse {
     }
 }
 
-/// xd_{k+1} of z = [xc_k (n), xd_k (n+1), u_k (n+1), p (n_p)], c = d = [T_amb, η, Q_occ (n)].
+/// xd_{k+1} of z = [xc_k (n_c), xd_k (n+1), u_k (n+1), p (n_p)], c = d (docs/design.md §5.1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LearnedDiscrete {
     n: usize,
+    n_data: usize,
     n_in: usize,
     /// Constant part of each output.
     offset: Vec<f64>,
@@ -127,9 +128,11 @@ impl LearnedDiscrete {
         let n = model.n_zones();
         let l = model.layout();
         let spec = model.spec();
-        let (t_z, t_sc, t_sh) = (|i: usize| i, n, |i: usize| n + 1 + i);
-        let (t_cs, t_zs) = (2 * n + 1, |i: usize| 2 * n + 2 + i);
-        let p0 = 3 * n + 2;
+        let xs = model.states();
+        let (t_sc, sh0) = (xs.t_sc(), xs.t_sh().start);
+        let (t_z, t_sh) = (|i: usize| i, |i: usize| sh0 + i);
+        let (t_cs, t_zs) = (xs.len(), |i: usize| xs.len() + 1 + i);
+        let p0 = xs.len() + n + 1;
         let mix = Lift {
             terms: model
                 .mix_weights()
@@ -245,6 +248,7 @@ impl LearnedDiscrete {
         }
         LearnedDiscrete {
             n,
+            n_data: model.disturbances().len(),
             n_in: p0 + l.n_params,
             offset,
             linear,
@@ -265,7 +269,7 @@ impl SmoothMap for LearnedDiscrete {
     }
 
     fn n_data(&self) -> usize {
-        self.n + 2
+        self.n_data
     }
 
     fn jacobian_pattern(&self) -> Vec<(usize, usize)> {

@@ -1,13 +1,22 @@
 //! The learned model's structure from a building description: the same zones, partitions
 //! (in the building's adjacency order) and design air flows.
 
-use super::{LearnedModelSpec, MapForm};
+use super::{LearnedModelSpec, MapForm, ZoneForm};
 use crate::building::Building;
 
 impl LearnedModelSpec {
     /// A spec for `building` with the given map form and the other defaults. The edge order
     /// (and so the order of the partition U's in p) is the building's adjacency order.
     pub fn from_building(building: &Building, form: MapForm) -> LearnedModelSpec {
+        Self::from_building_with(building, form, ZoneForm::OneNode)
+    }
+
+    /// As [`from_building`](Self::from_building), with the zone form too.
+    pub fn from_building_with(
+        building: &Building,
+        form: MapForm,
+        zone: ZoneForm,
+    ) -> LearnedModelSpec {
         let edges = building
             .adjacency_indices()
             .iter()
@@ -25,6 +34,8 @@ impl LearnedModelSpec {
             building.outdoor_air_fraction,
         );
         spec.form = form;
+        spec.zone = zone;
+        spec.floor_areas_m2 = building.zones.iter().map(|z| z.floor_area_m2).collect();
         spec
     }
 }

@@ -1,11 +1,14 @@
 //! The learned control model of docs/design.md §5 for any building graph: a first-order RC zone
 //! model (continuous, collocated) plus neural supply-air maps (discrete, on sample nodes).
 //!
-//! Fixed layouts, which the transcription relies on (n zones, n_p parameters):
-//! - continuous states xc = T_z (n); discrete states xd = [T_sc, T_sh (n)] (n + 1);
-//! - inputs u = [T_cs, T_zs (n)] (n + 1); disturbances d = [T_amb °C, GHI η W/m², Q_occ (n) W];
+//! Fixed layouts, which the transcription relies on (n zones, n_p parameters; `layout.rs`):
+//! - continuous states xc = T_z (n), plus T_m (n) for the two-node zone; discrete states
+//!   xd = [T_sc, T_sh (n)] (n + 1);
+//! - inputs u = [T_cs, T_zs (n)] (n + 1); disturbances
+//!   d = [T_amb °C, GHI η W/m², Q_occ (n) W, I_facade (n) W/m²];
 //! - parameters p = [C (n) MJ/K, U_edges kW/K (in `edges` order), U_amb (n) kW/K, A (n) m²,
-//!   cooling net, the n reheat nets in zone order] (see [`ParamLayout`]).
+//!   (two-node: C_m, U_am, A_m, f_q, n each), cooling net, the n reheat nets in zone order]
+//!   (see [`ParamLayout`]).
 //!
 //! Three [`SmoothMap`](super::SmoothMap)s carry the physics: [`LearnedRhs`] (dT_z/dt),
 //! [`LearnedDiscrete`] (xd_{k+1}) and [`LearnedOutputs`] (T_mix, T_sc, T_sh, P_c, P_h).
@@ -20,9 +23,9 @@ mod rhs;
 mod simulate;
 
 pub use discrete::LearnedDiscrete;
-pub use layout::{Disturbances, Inputs, Measured, States};
+pub use layout::{Disturbances, Inputs, Measured, StateKind, States};
 pub use outputs::LearnedOutputs;
-pub use params::{ParamGroup, ParamLayout};
+pub use params::{ParamGroup, ParamLayout, U_AM_MIN_KW_PER_M2_K};
 pub use rhs::LearnedRhs;
 pub use simulate::{LearnedTrajectory, SimulationError};
 
@@ -94,6 +97,61 @@ impl std::str::FromStr for MapForm {
     }
 }
 
+/// How many thermal nodes each zone has (docs/design.md §5.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ZoneForm {
+    /// The paper's zone: one node (air with furniture) per zone, solar input GHI.
+    #[default]
+    OneNode,
+    /// Air plus an unmeasured thermal-mass node per zone (C_m, U_am, A_m and f_q fitted),
+    /// solar input the zone's facade irradiance.
+    TwoNode,
+}
+
+impl ZoneForm {
+    /// Every form, in the order flags and help texts list them.
+    pub const ALL: [ZoneForm; 2] = [ZoneForm::OneNode, ZoneForm::TwoNode];
+
+    /// The name flags and files use: `one-node`, `two-node` (serde's too).
+    pub fn name(self) -> &'static str {
+        match self {
+            ZoneForm::OneNode => "one-node",
+            ZoneForm::TwoNode => "two-node",
+        }
+    }
+
+    /// Whether each zone has a mass node.
+    pub fn has_mass(self) -> bool {
+        self == ZoneForm::TwoNode
+    }
+}
+
+impl std::fmt::Display for ZoneForm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A zone-form name that is none of [`ZoneForm::ALL`]'s.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("unknown zone form `{given}`: expected one-node or two-node")]
+pub struct UnknownZoneForm {
+    /// The name given.
+    pub given: String,
+}
+
+impl std::str::FromStr for ZoneForm {
+    type Err = UnknownZoneForm;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        ZoneForm::ALL
+            .into_iter()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| UnknownZoneForm { given: s.into() })
+    }
+}
+
 /// How the reheat supply temperature enters the zone balance within a sample interval.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -136,6 +194,13 @@ pub struct LearnedModelSpec {
     /// Rated reheat temperature rise ΔT_h of the `Bounded` form, K.
     #[serde(default = "default_delta_t_h_k")]
     pub delta_t_h_k: f64,
+    /// Thermal nodes per zone.
+    #[serde(default)]
+    pub zone: ZoneForm,
+    /// Floor area per zone, m²: scales the two-node zone's mass parameters (their random
+    /// start and U_am's lower bound); required for `TwoNode`, unused by `OneNode`.
+    #[serde(default)]
+    pub floor_areas_m2: Vec<f64>,
 }
 
 impl LearnedModelSpec {
@@ -155,6 +220,8 @@ impl LearnedModelSpec {
             hold: SupplyHold::default(),
             hidden: default_hidden(),
             delta_t_h_k: default_delta_t_h_k(),
+            zone: ZoneForm::default(),
+            floor_areas_m2: Vec::new(),
         }
     }
 }
@@ -209,6 +276,14 @@ pub enum LearnedModelError {
     /// ΔT_h not finite and positive.
     #[error("learned model: delta_t_h_k = {0} must be finite and > 0")]
     ReheatRise(f64),
+    /// The two-node zone needs one positive floor area per zone.
+    #[error("learned model: the two-node zone needs floor_areas_m2 with {expected} finite positive entries, got {got:?}")]
+    FloorAreas {
+        /// n_zones.
+        expected: usize,
+        /// What was given.
+        got: Vec<f64>,
+    },
     /// The network shape is not supported.
     #[error("learned model: {0}")]
     Network(#[from] MlpError),
@@ -260,9 +335,27 @@ impl LearnedModel {
         if !(spec.delta_t_h_k.is_finite() && spec.delta_t_h_k > 0.0) {
             return Err(LearnedModelError::ReheatRise(spec.delta_t_h_k));
         }
+        if spec.zone.has_mass()
+            && (spec.floor_areas_m2.len() != n
+                || !spec
+                    .floor_areas_m2
+                    .iter()
+                    .all(|a| a.is_finite() && *a > 0.0))
+        {
+            return Err(LearnedModelError::FloorAreas {
+                expected: n,
+                got: spec.floor_areas_m2.clone(),
+            });
+        }
         let cooling_net = Mlp::new(3, spec.hidden)?;
         let reheat_net = Mlp::new(spec.form.reheat_inputs(), spec.hidden)?;
-        let layout = ParamLayout::new(n, spec.edges.len(), &cooling_net, &reheat_net);
+        let layout = ParamLayout::new(
+            n,
+            spec.edges.len(),
+            spec.zone.has_mass(),
+            &cooling_net,
+            &reheat_net,
+        );
         Ok(LearnedModel {
             spec,
             layout,
@@ -290,6 +383,7 @@ impl LearnedModel {
     pub fn states(&self) -> States {
         States {
             n: self.spec.n_zones,
+            mass: self.spec.zone.has_mass(),
         }
     }
 
@@ -297,6 +391,7 @@ impl LearnedModel {
     pub fn measured(&self) -> Measured {
         Measured {
             n: self.spec.n_zones,
+            states: self.states(),
         }
     }
 
@@ -314,7 +409,7 @@ impl LearnedModel {
         }
     }
 
-    /// Continuous states (T_z): n.
+    /// Continuous states (T_z, and T_m for the two-node zone): n or 2n.
     pub fn n_xc(&self) -> usize {
         self.states().continuous().len()
     }
@@ -329,7 +424,7 @@ impl LearnedModel {
         self.inputs().len()
     }
 
-    /// Disturbance data (T_amb, η, Q_occ): n + 2.
+    /// Disturbance data (T_amb, η, Q_occ, I_facade): 2n + 2.
     pub fn n_d(&self) -> usize {
         self.disturbances().len()
     }
@@ -403,6 +498,36 @@ impl crate::transcription::CollocationModel for LearnedModel {
     }
     fn outputs(&self) -> crate::transcription::SharedMap {
         std::sync::Arc::new(LearnedModel::outputs(self))
+    }
+
+    /// min over nodes of C_r / ΣG_r (its capacitance over every conductance touching it):
+    /// by Gershgorin the RC network's eigenvalues satisfy |λ| ≤ 2 max ΣG_r / C_r, and RK4
+    /// is stable for real λh ≥ −2.78, so a step of C/ΣG keeps it stable with margin.
+    fn stable_step_s(&self, p: &[f64]) -> Option<f64> {
+        if p.len() != self.layout.n_params {
+            return None;
+        }
+        let l = &self.layout;
+        let n = self.spec.n_zones;
+        let mc = self.flow_capacity_w_per_k();
+        let mut g_w_per_k: Vec<f64> = (0..n)
+            .map(|i| mc[i] + 1e3 * p[l.u_amb_kw_per_k + i].abs())
+            .collect();
+        for (e, &(a, b)) in self.spec.edges.iter().enumerate() {
+            let u = 1e3 * p[l.u_edges_kw_per_k + e].abs();
+            g_w_per_k[a] += u;
+            g_w_per_k[b] += u;
+        }
+        let mut h = f64::INFINITY;
+        for i in 0..l.n_mass {
+            let u_am = 1e3 * p[l.u_am_kw_per_k + i].abs();
+            g_w_per_k[i] += u_am;
+            h = h.min(1e6 * p[l.c_m_mj_per_k + i].abs() / u_am);
+        }
+        for (i, g) in g_w_per_k.iter().enumerate() {
+            h = h.min(1e6 * p[l.c_mj_per_k + i].abs() / g);
+        }
+        (h.is_finite() && h > 0.0).then_some(h)
     }
 }
 

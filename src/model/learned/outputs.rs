@@ -7,10 +7,12 @@ use super::pattern::PatternBuilder;
 use super::LearnedModel;
 use crate::model::SmoothMap;
 
-/// The output map of z = [xc (n), xd (n+1)], c = d = [T_amb, η, Q_occ (n)].
+/// The output map of z = [xc (n_c), xd (n+1)], c = d (docs/design.md §5.1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LearnedOutputs {
     n: usize,
+    n_in: usize,
+    n_data: usize,
     /// (output, variable, coefficient); the Jacobian values in pattern order.
     rows: Vec<(usize, usize, f64)>,
     /// Coefficient of T_amb in each output.
@@ -26,7 +28,9 @@ impl LearnedOutputs {
         let mc = model.flow_capacity_w_per_k();
         let mc_tot: f64 = mc.iter().sum();
         let a = model.mix_weights();
-        let (t_sc, t_sh) = (n, |i: usize| n + 1 + i);
+        let xs = model.states();
+        let (t_sc, sh0) = (xs.t_sc(), xs.t_sh().start);
+        let t_sh = |i: usize| sh0 + i;
         let (o_mix, o_sc, o_pc, o_ph) = (0, 1, n + 2, n + 3);
         let mut rows = Vec::new();
         for (i, &ai) in a.iter().enumerate() {
@@ -59,6 +63,8 @@ impl LearnedOutputs {
         }
         LearnedOutputs {
             n,
+            n_in: xs.len(),
+            n_data: model.disturbances().len(),
             rows,
             t_amb,
             jac_pattern: jac.finish(),
@@ -69,7 +75,7 @@ impl LearnedOutputs {
 
 impl SmoothMap for LearnedOutputs {
     fn n_in(&self) -> usize {
-        2 * self.n + 1
+        self.n_in
     }
 
     fn n_out(&self) -> usize {
@@ -77,7 +83,7 @@ impl SmoothMap for LearnedOutputs {
     }
 
     fn n_data(&self) -> usize {
-        self.n + 2
+        self.n_data
     }
 
     fn jacobian_pattern(&self) -> Vec<(usize, usize)> {

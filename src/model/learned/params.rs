@@ -8,7 +8,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-/// Offsets of the parameter groups in p = [C, U_edges, U_amb, A, cooling net, reheat nets].
+/// Offsets of the parameter groups in p = [C, U_edges, U_amb, A, C_m, U_am, A_m, f_q,
+/// cooling net, reheat nets]; the four mass groups are empty for the one-node zone.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ParamLayout {
     /// Number of zones n.
@@ -21,8 +22,18 @@ pub struct ParamLayout {
     pub u_edges_kw_per_k: usize,
     /// First zone–ambient conductance U_i0, kW/K (n entries).
     pub u_amb_kw_per_k: usize,
-    /// First effective solar aperture A_i, m² (n entries).
+    /// First effective solar aperture A_i, m² (n entries): to the zone air.
     pub a_m2: usize,
+    /// Mass nodes per zone form: n (two-node) or 0 (one-node).
+    pub n_mass: usize,
+    /// First mass capacitance C_m,i, MJ/K (`n_mass` entries).
+    pub c_m_mj_per_k: usize,
+    /// First air–mass conductance U_am,i, kW/K (`n_mass` entries).
+    pub u_am_kw_per_k: usize,
+    /// First solar aperture to the mass A_m,i, m² (`n_mass` entries).
+    pub a_m_m2: usize,
+    /// First share f_q,i of the internal gains that reaches the air (`n_mass` entries).
+    pub f_q: usize,
     /// First weight of the cooling network.
     pub cooling_net: usize,
     /// Weights of the cooling network.
@@ -36,12 +47,23 @@ pub struct ParamLayout {
 }
 
 impl ParamLayout {
-    pub(super) fn new(n: usize, n_edges: usize, cooling: &Mlp, reheat: &Mlp) -> ParamLayout {
+    pub(super) fn new(
+        n: usize,
+        n_edges: usize,
+        mass: bool,
+        cooling: &Mlp,
+        reheat: &Mlp,
+    ) -> ParamLayout {
+        let n_mass = if mass { n } else { 0 };
         let c_mj_per_k = 0;
         let u_edges_kw_per_k = n;
         let u_amb_kw_per_k = n + n_edges;
         let a_m2 = 2 * n + n_edges;
-        let cooling_net = 3 * n + n_edges;
+        let c_m_mj_per_k = 3 * n + n_edges;
+        let u_am_kw_per_k = c_m_mj_per_k + n_mass;
+        let a_m_m2 = u_am_kw_per_k + n_mass;
+        let f_q = a_m_m2 + n_mass;
+        let cooling_net = f_q + n_mass;
         let reheat_nets = cooling_net + cooling.n_params();
         ParamLayout {
             n_zones: n,
@@ -50,6 +72,11 @@ impl ParamLayout {
             u_edges_kw_per_k,
             u_amb_kw_per_k,
             a_m2,
+            n_mass,
+            c_m_mj_per_k,
+            u_am_kw_per_k,
+            a_m_m2,
+            f_q,
             cooling_net,
             cooling_params: cooling.n_params(),
             reheat_nets,
@@ -58,7 +85,8 @@ impl ParamLayout {
         }
     }
 
-    /// Number of RC parameters (C, U, A): 3n + n_edges (office5: 23).
+    /// Number of RC parameters (C, U, A and the mass groups): 3n + n_edges (office5: 23) for
+    /// the one-node zone, 7n + n_edges (43) for the two-node zone.
     pub fn n_rc(&self) -> usize {
         self.cooling_net
     }
@@ -74,8 +102,16 @@ impl ParamLayout {
             ParamGroup::Capacitance
         } else if j < self.a_m2 {
             ParamGroup::Conductance
-        } else if j < self.cooling_net {
+        } else if j < self.c_m_mj_per_k {
             ParamGroup::Aperture
+        } else if j < self.u_am_kw_per_k {
+            ParamGroup::MassCapacitance
+        } else if j < self.a_m_m2 {
+            ParamGroup::MassCoupling
+        } else if j < self.f_q {
+            ParamGroup::Aperture
+        } else if j < self.cooling_net {
+            ParamGroup::GainShare
         } else {
             ParamGroup::Network
         }
@@ -94,21 +130,37 @@ pub enum ParamGroup {
     Aperture,
     /// Network weight (dimensionless).
     Network,
+    /// Mass capacitance C_m,i of the two-node zone, MJ/K.
+    MassCapacitance,
+    /// Air–mass conductance U_am,i of the two-node zone, kW/K.
+    MassCoupling,
+    /// Share f_q,i of a zone's internal gains that reaches its air (the rest heats the mass).
+    GainShare,
 }
 
 impl ParamGroup {
-    /// Bounds of §7: C ∈ [0.1, 500], U ∈ [0, 50], A ∈ [0, 100], NN ∈ [−20, 20].
+    /// Bounds of §7: C and C_m ∈ [0.1, 500], U ∈ [0, 50], A ∈ [0, 100], NN ∈ [−20, 20],
+    /// f_q ∈ [0, 1]; U_am ∈ [0, 50] here, raised per zone by its floor area
+    /// ([`LearnedModel::param_bounds`], so that the mass cannot decouple).
     pub fn bounds(self) -> (f64, f64) {
         match self {
-            ParamGroup::Capacitance => (0.1, 500.0),
-            ParamGroup::Conductance => (0.0, 50.0),
+            ParamGroup::Capacitance | ParamGroup::MassCapacitance => (0.1, 500.0),
+            ParamGroup::Conductance | ParamGroup::MassCoupling => (0.0, 50.0),
             ParamGroup::Aperture => (0.0, 100.0),
             ParamGroup::Network => (-20.0, 20.0),
+            ParamGroup::GainShare => (0.0, 1.0),
         }
     }
 
+    /// Whether the group's draws and lower bound are per m² of the zone's floor.
+    pub fn per_floor_area(self) -> bool {
+        matches!(self, ParamGroup::MassCapacitance | ParamGroup::MassCoupling)
+    }
+
     /// One draw of the §7 initialisation: C log-uniform [1, 100], U log-uniform
-    /// [0.01, 5], A uniform [0, 20], NN weights N(0, 0.5²).
+    /// [0.01, 5], A uniform [0, 20], NN weights N(0, 0.5²); per m² of floor, C_m
+    /// log-uniform [0.02, 0.5] MJ/(m²K) and U_am log-uniform [2, 30] W/(m²K); f_q uniform
+    /// [0.2, 0.8].
     pub fn sample<R: Rng + ?Sized>(self, rng: &mut R) -> f64 {
         let log_uniform = |rng: &mut R, lo: f64, hi: f64| {
             let u: f64 = rng.random();
@@ -119,9 +171,17 @@ impl ParamGroup {
             ParamGroup::Conductance => log_uniform(rng, 0.01, 5.0),
             ParamGroup::Aperture => 20.0 * rng.random::<f64>(),
             ParamGroup::Network => 0.5 * rng.sample::<f64, _>(StandardNormal),
+            ParamGroup::MassCapacitance => log_uniform(rng, 0.02, 0.5),
+            ParamGroup::MassCoupling => log_uniform(rng, 2e-3, 30e-3),
+            ParamGroup::GainShare => 0.2 + 0.6 * rng.random::<f64>(),
         }
     }
 }
+
+/// Lowest air–mass conductance per m² of floor, kW/(m²K): 1 W/(m²K), a ninth of a
+/// concrete slab's film coefficient, so the two-node zone cannot fall into the one-node
+/// minimum U_am = 0 (docs/design.md §5.6).
+pub const U_AM_MIN_KW_PER_M2_K: f64 = 1e-3;
 
 impl LearnedModel {
     /// Group of every parameter, in p order.
@@ -131,9 +191,42 @@ impl LearnedModel {
             .collect()
     }
 
-    /// Lower and upper bounds of every parameter, in p order.
+    /// The zone each parameter of a per-zone group belongs to (`None` for partitions and
+    /// network weights).
+    fn param_zone(&self, j: usize) -> Option<usize> {
+        let l = &self.layout;
+        let n = l.n_zones;
+        let starts = [l.c_mj_per_k, l.u_amb_kw_per_k, l.a_m2];
+        let mass_starts = [l.c_m_mj_per_k, l.u_am_kw_per_k, l.a_m_m2, l.f_q];
+        starts
+            .iter()
+            .map(|&s| (s, n))
+            .chain(mass_starts.iter().map(|&s| (s, l.n_mass)))
+            .find(|&(s, len)| (s..s + len).contains(&j))
+            .map(|(s, _)| j - s)
+    }
+
+    /// Floor area of the zone of parameter j, m² (1 where the spec has none).
+    fn param_area_m2(&self, j: usize) -> f64 {
+        self.param_zone(j)
+            .and_then(|i| self.spec.floor_areas_m2.get(i).copied())
+            .unwrap_or(1.0)
+    }
+
+    /// Lower and upper bounds of every parameter, in p order: the group's, with U_am's
+    /// lower bound raised to [`U_AM_MIN_KW_PER_M2_K`] times the zone's floor area.
     pub fn param_bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        self.param_groups().iter().map(|g| g.bounds()).unzip()
+        (0..self.layout.n_params)
+            .map(|j| {
+                let g = self.layout.group(j);
+                let (lo, hi) = g.bounds();
+                if g == ParamGroup::MassCoupling {
+                    (lo.max(U_AM_MIN_KW_PER_M2_K * self.param_area_m2(j)), hi)
+                } else {
+                    (lo, hi)
+                }
+            })
+            .unzip()
     }
 
     /// Readable name of every parameter, e.g. `C[2]`, `U[0-4]`, `U_amb[1]`, `A[3]`,
@@ -145,6 +238,10 @@ impl LearnedModel {
         names.extend(self.spec.edges.iter().map(|(i, j)| format!("U[{i}-{j}]")));
         names.extend((0..l.n_zones).map(|i| format!("U_amb[{i}]")));
         names.extend((0..l.n_zones).map(|i| format!("A[{i}]")));
+        names.extend((0..l.n_mass).map(|i| format!("C_m[{i}]")));
+        names.extend((0..l.n_mass).map(|i| format!("U_am[{i}]")));
+        names.extend((0..l.n_mass).map(|i| format!("A_m[{i}]")));
+        names.extend((0..l.n_mass).map(|i| format!("f_q[{i}]")));
         push_net_names(&mut names, "net_c", &self.cooling_net);
         for i in 0..l.n_zones {
             push_net_names(&mut names, &format!("net_h[{i}]"), &self.reheat_net);
@@ -157,10 +254,20 @@ impl LearnedModel {
         self.random_params_with(&mut ChaCha8Rng::seed_from_u64(seed))
     }
 
-    /// The §7 random initial parameters drawn from a caller's generator.
+    /// The §7 random initial parameters drawn from a caller's generator (the mass groups
+    /// scaled by each zone's floor area, then clamped into [`param_bounds`](Self::param_bounds)).
     pub fn random_params_with<R: Rng + ?Sized>(&self, rng: &mut R) -> Vec<f64> {
+        let (lo, hi) = self.param_bounds();
         (0..self.layout.n_params)
-            .map(|j| self.layout.group(j).sample(rng))
+            .map(|j| {
+                let g = self.layout.group(j);
+                let v = g.sample(rng);
+                if g.per_floor_area() {
+                    (v * self.param_area_m2(j)).clamp(lo[j], hi[j])
+                } else {
+                    v
+                }
+            })
             .collect()
     }
 }

@@ -1,12 +1,21 @@
-//! The zone energy balance of docs/design.md §5 as a smooth map (K/s):
+//! The zone energy balances of docs/design.md §5.2 as one smooth map (K/s). Air node of
+//! zone i, in either zone form:
 //!
-//! C_i dT_z,i/dt = Σ_j U_ij (T_z,j − T_z,i) + U_i0 (T_amb − T_z,i) + Q_occ,i + A_i η
-//!                 + m_i c_pa (T_sh,i(τ) − T_z,i),
+//! C_i dT_z,i/dt = Σ_j U_ij (T_z,j − T_z,i) + U_i0 (T_amb − T_z,i) + m_i c_pa (T_sh,i(τ) − T_z,i)
+//!                 + [one-node] Q_occ,i + A_i η
+//!                 + [two-node] U_am,i (T_m,i − T_z,i) + f_q,i Q_occ,i + A_i I_i,
 //!
-//! with C in MJ/K (×1e6 J/K), U in kW/K (×1e3 W/K) and T_sh,i(τ) held to first or zero
-//! order. Writing N_i for the right side in W, y_i = N_i / (1e6 C_i); N_i is bilinear in
-//! (U, T_z) and linear elsewhere, so the Hessian holds the U–T_z terms over C and the
-//! C–(everything N_i depends on) and C–C terms from the division.
+//! and the two-node zone's mass node
+//!
+//! C_m,i dT_m,i/dt = U_am,i (T_z,i − T_m,i) + (1 − f_q,i) Q_occ,i + A_m,i I_i,
+//!
+//! with C in MJ/K (×1e6 J/K), U in kW/K (×1e3 W/K), η the GHI and I_i the zone's facade
+//! irradiance, T_sh,i(τ) held to first or zero order.
+//!
+//! Writing N_r for a node's net heat flow in W, y_r = N_r / (1e6 C_r). Every N_r is a sum
+//! of data terms, terms linear in one variable (times data) and conductance terms
+//! 1e3 U (X − T), which are bilinear; C_r never appears in N_r. So the Hessian holds the
+//! U–T terms over C, the C–(everything N_r depends on) terms and C–C from the division.
 
 use super::pattern::PatternBuilder;
 use super::{LearnedModel, SupplyHold};
@@ -17,54 +26,87 @@ const W_PER_KW: f64 = 1e3;
 /// J/K per MJ/K.
 const J_PER_MJ: f64 = 1e6;
 
-/// What one variable of N_i is and how N_i depends on it.
+/// Which part of the supply hold weights a linear term.
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Dep {
-    /// T_z,i itself: ∂N/∂T_i = −1e3 (Σ U_ij + U_i0) − m_i c_pa.
-    OwnZone,
-    /// A neighbour's T_z,j: ∂N/∂T_j = 1e3 U_ij (the variable holding U_ij given).
-    Neighbour { u_var: usize },
-    /// T_sh,i,k: weight (1 − τ) (first order) or 1 (zero order) times m_i c_pa.
-    SupplyStart,
-    /// T_sh,i,k+1: weight τ times m_i c_pa (first order only).
-    SupplyEnd,
-    /// Partition U_ij: ∂N/∂U = 1e3 (T_j − T_i) (the variable holding T_j given).
-    Partition { other_var: usize },
-    /// Ambient U_i0: ∂N/∂U = 1e3 (T_amb − T_i).
-    Ambient,
-    /// Aperture A_i: ∂N/∂A = η.
-    Aperture,
+enum Hold {
+    /// Weight 1.
+    None,
+    /// T_sh,i,k: (1 − τ) (first order) or 1 (zero order).
+    Start,
+    /// T_sh,i,k+1: τ (first order) or 0 (zero order).
+    End,
 }
 
-#[derive(Debug, Clone, PartialEq)]
-struct ZoneDep {
-    var: usize,
-    dep: Dep,
-    jac: usize,
-    /// Hessian slot of (C_i, var).
-    hess_c: usize,
+/// The far side X of a conductance term 1e3 U (X − T).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Far {
+    /// Another node's temperature, with the Jacobian slot and the (C, X) and (U, X) Hessian
+    /// slots of that variable.
+    Var {
+        var: usize,
+        jac: usize,
+        hess_c: usize,
+        hess_u: usize,
+    },
+    /// A data entry (T_amb).
+    Data(usize),
 }
 
+/// One term of a node's net heat flow N_r, with its derivative slots.
 #[derive(Debug, Clone, PartialEq)]
-struct ZoneRows {
-    t_var: usize,
+enum Term {
+    /// coef · c[data].
+    Data { data: usize, coef: f64 },
+    /// coef · w_hold(τ) · z[var] · (c[data] or 1).
+    Linear {
+        var: usize,
+        coef: f64,
+        data: Option<usize>,
+        hold: Hold,
+        jac: usize,
+        hess_c: usize,
+    },
+    /// 1e3 · z[u] · (X − z[t]).
+    Conductance {
+        u: usize,
+        far: Far,
+        t: usize,
+        /// Jacobian and (C, ·) Hessian slots of U and T; the (U, T) Hessian slot.
+        jac_u: usize,
+        hess_c_u: usize,
+        jac_t: usize,
+        hess_c_t: usize,
+        hess_ut: usize,
+    },
+}
+
+/// One thermal node: its capacitance variable and the terms of its net heat flow.
+#[derive(Debug, Clone, PartialEq)]
+struct NodeRow {
     c_var: usize,
     c_jac: usize,
     c_c_hess: usize,
-    deps: Vec<ZoneDep>,
-    /// Hessian slots of the bilinear N terms with ∂²N = ±1e3: (slot, sign).
-    bilinear: Vec<(usize, f64)>,
+    terms: Vec<Term>,
 }
 
-/// dT_z/dt in K/s of z = [xc (n), xd_k (n+1), xd_{k+1} (n+1), u (n+1), p (n_p)],
-/// c = [T_amb, η, Q_occ (n), τ]. Independent of u, T_sc and the network weights.
+/// A term before its slots are known.
+enum Spec {
+    Data(usize, f64),
+    Linear(usize, f64, Option<usize>, Hold),
+    /// (u, Some(far var) or None for data far, far data index, t).
+    Conductance(usize, Option<usize>, usize, usize),
+}
+
+/// dT/dt in K/s of every continuous state (air nodes, then mass nodes) as a function of
+/// z = [xc (n_c), xd_k (n+1), xd_{k+1} (n+1), u (n+1), p (n_p)], c = [d (2n+2), τ].
+/// Independent of u, T_sc and the network weights.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LearnedRhs {
-    n: usize,
+    n_out: usize,
     n_in: usize,
+    n_data: usize,
     hold: SupplyHold,
-    mc_w_per_k: Vec<f64>,
-    zones: Vec<ZoneRows>,
+    rows: Vec<NodeRow>,
     jac_pattern: Vec<(usize, usize)>,
     hess_pattern: Vec<(usize, usize)>,
 }
@@ -73,125 +115,222 @@ impl LearnedRhs {
     pub(super) fn new(model: &LearnedModel) -> LearnedRhs {
         let n = model.n_zones();
         let l = model.layout();
-        let p0 = 4 * n + 3;
-        let sh_k = |i: usize| n + 1 + i;
-        let sh_k1 = |i: usize| 2 * n + 2 + i;
+        let xs = model.states();
+        let dl = model.disturbances();
+        let n_c = xs.continuous().len();
+        let two_node = xs.mass;
+        let (sh_k, sh_k1) = (|i: usize| n_c + 1 + i, |i: usize| n_c + n + 2 + i);
+        let p0 = n_c + 3 * (n + 1);
         let hold = model.spec().hold;
-        let mut jac = PatternBuilder::default();
-        let mut hess = PatternBuilder::default();
-        let mut zones = Vec::with_capacity(n);
-        for i in 0..n {
-            let t_var = i;
-            let c_var = p0 + l.c_mj_per_k + i;
-            let mut vars: Vec<(usize, Dep)> = vec![(t_var, Dep::OwnZone)];
-            let mut partitions = Vec::new();
+        let mc = model.flow_capacity_w_per_k();
+        let t_amb = super::Disturbances::T_AMB;
+        let mut specs: Vec<(usize, Vec<Spec>)> = Vec::with_capacity(n_c);
+        for (i, &mc_i) in mc.iter().enumerate() {
+            let t = xs.t_z().start + i;
+            let q = dl.q_occ().start + i;
+            let mut terms = Vec::new();
             for (e, &(a, b)) in model.spec().edges.iter().enumerate() {
                 if a == i || b == i {
                     let j = if a == i { b } else { a };
-                    let u_var = p0 + l.u_edges_kw_per_k + e;
-                    vars.push((j, Dep::Neighbour { u_var }));
-                    partitions.push((u_var, j));
+                    terms.push(Spec::Conductance(
+                        p0 + l.u_edges_kw_per_k + e,
+                        Some(j),
+                        0,
+                        t,
+                    ));
                 }
             }
-            vars.push((sh_k(i), Dep::SupplyStart));
+            terms.push(Spec::Conductance(p0 + l.u_amb_kw_per_k + i, None, t_amb, t));
+            terms.push(Spec::Linear(t, -mc_i, None, Hold::None));
+            terms.push(Spec::Linear(sh_k(i), mc_i, None, Hold::Start));
             if hold == SupplyHold::FirstOrder {
-                vars.push((sh_k1(i), Dep::SupplyEnd));
+                terms.push(Spec::Linear(sh_k1(i), mc_i, None, Hold::End));
             }
-            for &(u_var, j) in &partitions {
-                vars.push((u_var, Dep::Partition { other_var: j }));
+            let a = p0 + l.a_m2 + i;
+            if two_node {
+                let t_m = xs.t_m().start + i;
+                let f_q = p0 + l.f_q + i;
+                terms.push(Spec::Conductance(p0 + l.u_am_kw_per_k + i, Some(t_m), 0, t));
+                terms.push(Spec::Linear(f_q, 1.0, Some(q), Hold::None));
+                terms.push(Spec::Linear(
+                    a,
+                    1.0,
+                    Some(dl.facade().start + i),
+                    Hold::None,
+                ));
+            } else {
+                terms.push(Spec::Data(q, 1.0));
+                terms.push(Spec::Linear(
+                    a,
+                    1.0,
+                    Some(super::Disturbances::GHI),
+                    Hold::None,
+                ));
             }
-            let u_amb = p0 + l.u_amb_kw_per_k + i;
-            vars.push((u_amb, Dep::Ambient));
-            vars.push((p0 + l.a_m2 + i, Dep::Aperture));
-
-            let deps = vars
-                .into_iter()
-                .map(|(var, dep)| ZoneDep {
-                    var,
-                    dep,
-                    jac: jac.entry(i, var),
-                    hess_c: hess.lower(c_var, var),
-                })
-                .collect();
-            let c_jac = jac.entry(i, c_var);
-            let c_c_hess = hess.lower(c_var, c_var);
-            let mut bilinear = Vec::new();
-            for &(u_var, j) in &partitions {
-                bilinear.push((hess.lower(u_var, j), 1.0));
-                bilinear.push((hess.lower(u_var, t_var), -1.0));
-            }
-            bilinear.push((hess.lower(u_amb, t_var), -1.0));
-            zones.push(ZoneRows {
-                t_var,
-                c_var,
-                c_jac,
-                c_c_hess,
-                deps,
-                bilinear,
-            });
+            specs.push((p0 + l.c_mj_per_k + i, terms));
         }
+        if two_node {
+            for i in 0..n {
+                let (t, t_m) = (xs.t_z().start + i, xs.t_m().start + i);
+                let q = dl.q_occ().start + i;
+                let terms = vec![
+                    Spec::Conductance(p0 + l.u_am_kw_per_k + i, Some(t), 0, t_m),
+                    Spec::Data(q, 1.0),
+                    Spec::Linear(p0 + l.f_q + i, -1.0, Some(q), Hold::None),
+                    Spec::Linear(
+                        p0 + l.a_m_m2 + i,
+                        1.0,
+                        Some(dl.facade().start + i),
+                        Hold::None,
+                    ),
+                ];
+                specs.push((p0 + l.c_m_mj_per_k + i, terms));
+            }
+        }
+
+        let mut jac = PatternBuilder::default();
+        let mut hess = PatternBuilder::default();
+        let rows = specs
+            .into_iter()
+            .enumerate()
+            .map(|(r, (c_var, terms))| {
+                let terms = terms
+                    .into_iter()
+                    .map(|s| match s {
+                        Spec::Data(data, coef) => Term::Data { data, coef },
+                        Spec::Linear(var, coef, data, hold) => Term::Linear {
+                            var,
+                            coef,
+                            data,
+                            hold,
+                            jac: jac.entry(r, var),
+                            hess_c: hess.lower(c_var, var),
+                        },
+                        Spec::Conductance(u, far_var, far_data, t) => Term::Conductance {
+                            u,
+                            far: match far_var {
+                                Some(var) => Far::Var {
+                                    var,
+                                    jac: jac.entry(r, var),
+                                    hess_c: hess.lower(c_var, var),
+                                    hess_u: hess.lower(u, var),
+                                },
+                                None => Far::Data(far_data),
+                            },
+                            t,
+                            jac_u: jac.entry(r, u),
+                            hess_c_u: hess.lower(c_var, u),
+                            jac_t: jac.entry(r, t),
+                            hess_c_t: hess.lower(c_var, t),
+                            hess_ut: hess.lower(u, t),
+                        },
+                    })
+                    .collect();
+                NodeRow {
+                    c_var,
+                    c_jac: jac.entry(r, c_var),
+                    c_c_hess: hess.lower(c_var, c_var),
+                    terms,
+                }
+            })
+            .collect();
         LearnedRhs {
-            n,
+            n_out: n_c,
             n_in: p0 + l.n_params,
+            n_data: dl.len() + 1,
             hold,
-            mc_w_per_k: model.flow_capacity_w_per_k(),
-            zones,
+            rows,
             jac_pattern: jac.finish(),
             hess_pattern: hess.finish(),
         }
     }
 
-    /// Weights of T_sh,i,k and T_sh,i,k+1 at τ.
-    fn hold_weights(&self, tau: f64) -> (f64, f64) {
-        match self.hold {
-            SupplyHold::FirstOrder => (1.0 - tau, tau),
-            SupplyHold::ZeroOrder => (1.0, 0.0),
+    /// Weight of a linear term at τ.
+    fn hold_weight(&self, h: Hold, tau: f64) -> f64 {
+        match (h, self.hold) {
+            (Hold::None, _) => 1.0,
+            (Hold::Start, SupplyHold::FirstOrder) => 1.0 - tau,
+            (Hold::End, SupplyHold::FirstOrder) => tau,
+            (Hold::Start, SupplyHold::ZeroOrder) => 1.0,
+            (Hold::End, SupplyHold::ZeroOrder) => 0.0,
         }
     }
 
-    /// ∂N_i/∂(dep variable), W per unit of the variable.
-    fn dn(&self, zone: usize, d: &ZoneDep, z: &[f64], c: &[f64]) -> f64 {
-        let zr = &self.zones[zone];
-        let t_i = z[zr.t_var];
-        let mc = self.mc_w_per_k[zone];
-        let (w0, w1) = self.hold_weights(c[self.n + 2]);
-        match d.dep {
-            Dep::OwnZone => {
-                let u_sum: f64 = zr
-                    .deps
-                    .iter()
-                    .filter(|x| matches!(x.dep, Dep::Partition { .. } | Dep::Ambient))
-                    .map(|x| z[x.var])
-                    .sum();
-                -W_PER_KW * u_sum - mc
+    fn tau(&self, c: &[f64]) -> f64 {
+        c[self.n_data - 1]
+    }
+
+    /// N_r in W.
+    fn net_heat_w(&self, row: &NodeRow, z: &[f64], c: &[f64]) -> f64 {
+        let tau = self.tau(c);
+        row.terms
+            .iter()
+            .map(|t| match *t {
+                Term::Data { data, coef } => coef * c[data],
+                Term::Linear {
+                    var,
+                    coef,
+                    data,
+                    hold,
+                    ..
+                } => coef * self.hold_weight(hold, tau) * z[var] * data.map_or(1.0, |j| c[j]),
+                Term::Conductance { u, far, t, .. } => {
+                    W_PER_KW * z[u] * (far_value(far, z, c) - z[t])
+                }
+            })
+            .sum()
+    }
+
+    /// Calls `f(jacobian slot, (C, var) Hessian slot, ∂N/∂var)` for every first
+    /// derivative of N_r (a variable can appear in several terms: the calls add up).
+    fn for_each_partial(
+        &self,
+        row: &NodeRow,
+        z: &[f64],
+        c: &[f64],
+        mut f: impl FnMut(usize, usize, f64),
+    ) {
+        let tau = self.tau(c);
+        for t in &row.terms {
+            match *t {
+                Term::Data { .. } => {}
+                Term::Linear {
+                    coef,
+                    data,
+                    hold,
+                    jac,
+                    hess_c,
+                    ..
+                } => f(
+                    jac,
+                    hess_c,
+                    coef * self.hold_weight(hold, tau) * data.map_or(1.0, |j| c[j]),
+                ),
+                Term::Conductance {
+                    u,
+                    far,
+                    t,
+                    jac_u,
+                    hess_c_u,
+                    jac_t,
+                    hess_c_t,
+                    ..
+                } => {
+                    f(jac_u, hess_c_u, W_PER_KW * (far_value(far, z, c) - z[t]));
+                    f(jac_t, hess_c_t, -W_PER_KW * z[u]);
+                    if let Far::Var { jac, hess_c, .. } = far {
+                        f(jac, hess_c, W_PER_KW * z[u]);
+                    }
+                }
             }
-            Dep::Neighbour { u_var } => W_PER_KW * z[u_var],
-            Dep::SupplyStart => mc * w0,
-            Dep::SupplyEnd => mc * w1,
-            Dep::Partition { other_var } => W_PER_KW * (z[other_var] - t_i),
-            Dep::Ambient => W_PER_KW * (c[0] - t_i),
-            Dep::Aperture => c[1],
         }
     }
+}
 
-    /// N_i in W.
-    fn net_heat_w(&self, zone: usize, z: &[f64], c: &[f64]) -> f64 {
-        let zr = &self.zones[zone];
-        let t_i = z[zr.t_var];
-        let mc = self.mc_w_per_k[zone];
-        let (w0, w1) = self.hold_weights(c[self.n + 2]);
-        let mut q = c[2 + zone] - mc * t_i;
-        for d in &zr.deps {
-            q += match d.dep {
-                Dep::OwnZone | Dep::Neighbour { .. } => 0.0,
-                Dep::SupplyStart => mc * w0 * z[d.var],
-                Dep::SupplyEnd => mc * w1 * z[d.var],
-                Dep::Partition { other_var } => W_PER_KW * z[d.var] * (z[other_var] - t_i),
-                Dep::Ambient => W_PER_KW * z[d.var] * (c[0] - t_i),
-                Dep::Aperture => z[d.var] * c[1],
-            };
-        }
-        q
+fn far_value(far: Far, z: &[f64], c: &[f64]) -> f64 {
+    match far {
+        Far::Var { var, .. } => z[var],
+        Far::Data(j) => c[j],
     }
 }
 
@@ -201,11 +340,11 @@ impl SmoothMap for LearnedRhs {
     }
 
     fn n_out(&self) -> usize {
-        self.n
+        self.n_out
     }
 
     fn n_data(&self) -> usize {
-        self.n + 3
+        self.n_data
     }
 
     fn jacobian_pattern(&self) -> Vec<(usize, usize)> {
@@ -217,32 +356,34 @@ impl SmoothMap for LearnedRhs {
     }
 
     fn eval(&self, z: &[f64], c: &[f64], y: &mut [f64]) {
-        for (i, zr) in self.zones.iter().enumerate() {
-            y[i] = self.net_heat_w(i, z, c) / (J_PER_MJ * z[zr.c_var]);
+        for (yr, row) in y.iter_mut().zip(&self.rows) {
+            *yr = self.net_heat_w(row, z, c) / (J_PER_MJ * z[row.c_var]);
         }
     }
 
     fn jacobian(&self, z: &[f64], c: &[f64], values: &mut [f64]) {
-        for (i, zr) in self.zones.iter().enumerate() {
-            let cap = J_PER_MJ * z[zr.c_var];
-            for d in &zr.deps {
-                values[d.jac] = self.dn(i, d, z, c) / cap;
-            }
-            values[zr.c_jac] = -self.net_heat_w(i, z, c) / (cap * z[zr.c_var]);
+        values.fill(0.0);
+        for row in &self.rows {
+            let cap = J_PER_MJ * z[row.c_var];
+            self.for_each_partial(row, z, c, |jac, _, d| values[jac] += d / cap);
+            values[row.c_jac] = -self.net_heat_w(row, z, c) / (cap * z[row.c_var]);
         }
     }
 
     fn hessian(&self, z: &[f64], c: &[f64], lambda: &[f64], values: &mut [f64]) {
         values.fill(0.0);
-        for (i, zr) in self.zones.iter().enumerate() {
-            let c_i = z[zr.c_var];
-            let s = lambda[i] / (J_PER_MJ * c_i);
-            values[zr.c_c_hess] += 2.0 * s * self.net_heat_w(i, z, c) / (c_i * c_i);
-            for d in &zr.deps {
-                values[d.hess_c] -= s * self.dn(i, d, z, c) / c_i;
-            }
-            for &(slot, sign) in &zr.bilinear {
-                values[slot] += s * sign * W_PER_KW;
+        for (row, &lam) in self.rows.iter().zip(lambda) {
+            let c_r = z[row.c_var];
+            let s = lam / (J_PER_MJ * c_r);
+            values[row.c_c_hess] += 2.0 * s * self.net_heat_w(row, z, c) / (c_r * c_r);
+            self.for_each_partial(row, z, c, |_, hess_c, d| values[hess_c] -= s * d / c_r);
+            for t in &row.terms {
+                if let Term::Conductance { far, hess_ut, .. } = *t {
+                    values[hess_ut] -= s * W_PER_KW;
+                    if let Far::Var { hess_u, .. } = far {
+                        values[hess_u] += s * W_PER_KW;
+                    }
+                }
             }
         }
     }
