@@ -826,6 +826,12 @@ fn a_stiff_identified_model_still_simulates_stably() {
     for (a, b) in coarse.xc.iter().flatten().zip(fine.xc.iter().flatten()) {
         assert!((a - b).abs() < 1e-3, "{a} vs {b}");
     }
+    // An absurd parameter set (a fuzzed instance) is bounded too: it returns, finite or not.
+    let mut p_bad = p.clone();
+    p_bad[l.c_mj_per_k] = 1e-300;
+    let started = std::time::Instant::now();
+    let _ = m.simulate(&p_bad, &xc0, &xd0, &u, &d, 300.0, 10);
+    assert!(started.elapsed().as_secs() < 60, "{:?}", started.elapsed());
     // A benign parameter set keeps the caller's steps: the bound is far above 30 s.
     let p_ref =
         lbmpc::identification::reference_params(&m, &lbmpc::building::Building::office5()).unwrap();

@@ -15,6 +15,10 @@ pub struct Trajectory {
     pub points: Vec<Vec<Vec<f64>>>,
 }
 
+/// Most RK4 steps per gap that a model's stability bound can ask for (a 0.07 s step on a
+/// 300 s sample of one gap).
+pub const MAX_STABILITY_SUBSTEPS: usize = 4096;
+
 /// RK4 steps between consecutive `taus` (fractions of a sample of `dt_s`, from 0) so that
 /// no step is longer than `max_step_s`, and at least `min_substeps`. The step must not grow
 /// with the gaps between collocation points: at d = 1 (one gap of a whole sample) 4 steps of
@@ -55,8 +59,12 @@ pub fn simulate(
     let (n_xc, n_xd, n_u, n_p) = (dims.n_xc, dims.n_xd, dims.n_u, dims.n_p);
     // A stiff parameter set (e.g. a tiny capacitance on a large conductance) needs shorter
     // steps than the caller's: take as many as the model's stability bound asks.
+    // At most MAX_STABILITY_SUBSTEPS per gap: absurd parameters (a fuzzed C of 1e-300)
+    // must not turn a starting point into an endless loop; they may diverge instead.
     let substeps = match model.stable_step_s(params) {
-        Some(h_max) if h_max > 0.0 => substeps.max(rk4_substeps(taus, dt_s, h_max, 1)),
+        Some(h_max) if h_max > 0.0 => {
+            substeps.max(rk4_substeps(taus, dt_s, h_max, 1).min(MAX_STABILITY_SUBSTEPS))
+        }
         _ => substeps,
     };
     let rhs = model.rhs();
