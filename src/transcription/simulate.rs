@@ -15,9 +15,9 @@ pub struct Trajectory {
     pub points: Vec<Vec<Vec<f64>>>,
 }
 
-/// Most RK4 steps per gap that a model's stability bound can ask for (a 0.07 s step on a
-/// 300 s sample of one gap).
-pub const MAX_STABILITY_SUBSTEPS: usize = 4096;
+/// Most RK4 steps per gap that a model's stability bound can ask for (a 1.2 s step on a
+/// 300 s sample of one gap; the stiffest identified model seen needed about 10 s).
+pub const MAX_STABILITY_SUBSTEPS: usize = 256;
 
 /// RK4 steps between consecutive `taus` (fractions of a sample of `dt_s`, from 0) so that
 /// no step is longer than `max_step_s`, and at least `min_substeps`. The step must not grow
