@@ -456,7 +456,13 @@ fn malformed_or_inconsistent_instances_are_named() {
             "zero sample time",
             false,
             set("/settings/dt_s", json!(0.0)),
-            vec!["`settings.dt_s` = 0", "> 0"],
+            vec!["`settings.dt_s` = 0", "1..=3600 s"],
+        ),
+        (
+            "absurd sample time (found by fuzz_parsers: the cold start looped without end)",
+            false,
+            set("/settings/dt_s", json!(1e300)),
+            vec!["`settings.dt_s` = 1", "1..=3600 s"],
         ),
         (
             "negative comfort back-off (found by fuzz_parsers)",

@@ -187,8 +187,8 @@ impl MheSettings {
         if !(1..=5).contains(&self.degree) {
             return bad("degree", self.degree as f64, "must be 1-5");
         }
-        if !(self.dt_s.is_finite() && self.dt_s > 0.0) {
-            return bad("dt_s", self.dt_s, "must be finite and > 0");
+        if !crate::transcription::SAMPLE_TIME_RANGE_S.contains(&self.dt_s) {
+            return bad("dt_s", self.dt_s, "must lie in 1..=3600 s");
         }
         for (field, vals) in [
             ("pv", self.pv.values()),

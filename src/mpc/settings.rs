@@ -120,11 +120,12 @@ impl MpcSettings {
                 reason,
             );
         }
-        if !(self.dt_s.is_finite() && self.dt_s > 0.0) {
+        if !crate::transcription::SAMPLE_TIME_RANGE_S.contains(&self.dt_s) {
+            let (lo, hi) = crate::transcription::SAMPLE_TIME_RANGE_S.into_inner();
             return bad(
                 "dt_s",
                 self.dt_s.to_string(),
-                "must be finite and > 0".into(),
+                format!("must lie in {lo}..={hi} s"),
             );
         }
         for (field, v) in [

@@ -58,9 +58,10 @@ impl OcpBuilder {
                 "intervals must be at least 1".into(),
             ));
         }
-        if !(spec.dt_s.is_finite() && spec.dt_s > 0.0) {
+        if !super::SAMPLE_TIME_RANGE_S.contains(&spec.dt_s) {
+            let (lo, hi) = super::SAMPLE_TIME_RANGE_S.into_inner();
             return Err(TranscriptionError::Spec(format!(
-                "dt_s must be positive, got {}",
+                "dt_s must lie in {lo}..={hi} s, got {}",
                 spec.dt_s
             )));
         }

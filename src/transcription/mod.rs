@@ -23,7 +23,7 @@ pub use assembly::{pseudo_huber, CollocationNlp};
 pub use builder::{OcpBuilder, TranscriptionError};
 pub use layout::Layout;
 pub use model::{CollocationModel, ModelDims, SharedMap};
-pub use simulate::{rk4_substeps, simulate, Trajectory};
+pub use simulate::{rk4_substeps, simulate, Trajectory, MAX_SUBSTEPS, SAMPLE_TIME_RANGE_S};
 pub use spec::{Freedom, OcpSpec};
 pub use terms::{ElementId, QuadId};
 

@@ -19,8 +19,18 @@ pub struct Trajectory {
 /// 300 s sample of one gap; the stiffest identified model seen needed about 10 s).
 pub const MAX_STABILITY_SUBSTEPS: usize = 256;
 
+/// Most RK4 steps per gap that `rk4_substeps` returns: with the sample time at most
+/// `SAMPLE_TIME_RANGE_S`'s one hour and 1 s steps, no legitimate caller needs more, and
+/// absurd arguments (a step of 1e-300 s) must give a bounded loop, not an endless one.
+pub const MAX_SUBSTEPS: usize = 4096;
+
+/// Sample times Δt that the MPC, the MHE and the transcription accept, s: a supervisory
+/// controller samples every few minutes (5 min here); outside 1 s..1 h the starting-point
+/// simulations and the PI plant's 30 s steps stop making sense.
+pub const SAMPLE_TIME_RANGE_S: std::ops::RangeInclusive<f64> = 1.0..=3600.0;
+
 /// RK4 steps between consecutive `taus` (fractions of a sample of `dt_s`, from 0) so that
-/// no step is longer than `max_step_s`, and at least `min_substeps`. The step must not grow
+/// no step is longer than `max_step_s`, and at least `min_substeps`; at most `MAX_SUBSTEPS`. The step must not grow
 /// with the gaps between collocation points: at d = 1 (one gap of a whole sample) 4 steps of
 /// 75 s made RK4 diverge on an identified model that d = 4's ≤ 29 s steps integrate.
 pub fn rk4_substeps(taus: &[f64], dt_s: f64, max_step_s: f64, min_substeps: usize) -> usize {
@@ -33,7 +43,8 @@ pub fn rk4_substeps(taus: &[f64], dt_s: f64, max_step_s: f64, min_substeps: usiz
         })
         .fold(0.0, f64::max);
     let needed = (max_gap * dt_s / max_step_s).ceil();
-    (needed as usize).max(min_substeps).max(1)
+    // `as usize` saturates (and maps NaN to 0), so the cap bounds every input.
+    (needed as usize).max(min_substeps).clamp(1, MAX_SUBSTEPS)
 }
 
 /// Simulates K = `inputs.len()` intervals of length `dt_s` from (xc0, xd0).
@@ -140,8 +151,18 @@ pub fn simulate(
 
 #[cfg(test)]
 mod tests {
-    use super::rk4_substeps;
+    use super::{rk4_substeps, MAX_SUBSTEPS};
     use crate::collocation::Radau;
+
+    #[test]
+    fn absurd_arguments_give_a_bounded_number_of_substeps() {
+        // A fuzzed instance with dt_s = 1e300 once looped without end here.
+        assert_eq!(rk4_substeps(&[1.0], 1e300, 30.0, 4), MAX_SUBSTEPS);
+        assert_eq!(rk4_substeps(&[1.0], 300.0, 0.0, 4), MAX_SUBSTEPS);
+        assert_eq!(rk4_substeps(&[1.0], 300.0, 1e-300, 4), MAX_SUBSTEPS);
+        assert_eq!(rk4_substeps(&[1.0], f64::NAN, 30.0, 4), 4);
+        assert_eq!(rk4_substeps(&[1.0], 300.0, 30.0, usize::MAX), MAX_SUBSTEPS);
+    }
 
     #[test]
     fn substeps_cap_the_rk4_step_whatever_the_degree() {
