@@ -162,6 +162,19 @@ fn one_day_of_rbc_exmpc_and_lbmpc_after_one_identification_day() {
     let figures = lbmpc::graphics::write_figures(&out, &back).unwrap();
     assert_eq!(figures.len(), 2, "{figures:?}");
     assert_figure(&out.join("estimation.png"), 1000, 800);
+    // The hour-of-day panel is there and quotes the last day's score.
+    let svg = std::fs::read_to_string(out.join("estimation.svg")).unwrap();
+    let last = field(&v, "identification.daily")
+        .as_array()
+        .and_then(|d| d.last())
+        .expect("identification.daily has a day");
+    let median = field(last, "median_rmse_k").as_f64().unwrap();
+    for needle in [
+        "4-hour prediction RMSE by hour of day".to_string(),
+        format!("last day: median {median:.2} K"),
+    ] {
+        assert!(svg.contains(&needle), "estimation.svg lacks {needle:?}");
+    }
     assert_figure(&out.join("control.png"), 1000, 1000);
 
     // Instances: every 96 samples of both MPCs; an EXMPC one solves again to its recorded

@@ -1,6 +1,7 @@
 //! `estimation.png`, the paper's Fig. 2: the MHE's T_sc estimate against the noisy
 //! measurement and the truth at the end of identification, and the 4-hour open-loop
-//! prediction residuals (mean ± one standard deviation) against the horizon.
+//! prediction residuals (mean ± one standard deviation) against the horizon, and beside
+//! the trace the 4-hour prediction RMSE by hour of day (every start scored).
 
 use std::path::Path;
 
@@ -58,6 +59,8 @@ pub fn estimation_svg(
         let root = SVGBackend::with_string(&mut svg, (1500, 1050)).into_drawing_area();
         root.fill(&WHITE).map_err(draw)?;
         let (top, bottom) = root.split_vertically(520);
+        let (top, by_hour) = top.split_horizontally(1000);
+        hour_panel(&by_hour, report)?;
         // Top: T_sc over the last day of identification.
         let axis = TimeAxis::for_span(TRACE_HOURS);
         let x = axis.values(&t_s, t_from);
@@ -180,6 +183,78 @@ pub fn estimation_svg(
         root.present().map_err(draw)?;
     }
     Ok(svg)
+}
+
+/// The median 4-hour RMSE of the prediction starts in each hour of the day (zones and
+/// T_sc, every start of the run), against the convergence threshold: where in the day the
+/// model predicts worst (the morning start-up, for a zone model without thermal mass).
+fn hour_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    report: &IdentificationReport,
+) -> Result<(), FigureError> {
+    let by_hour = &report.rmse_by_hour_k;
+    let threshold = report.convergence_threshold_k;
+    let finite_max = by_hour
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(threshold, f64::max);
+    // Headroom for the legend above the tallest bar.
+    let y1 = 1.4 * finite_max;
+    let last = match report.daily.last() {
+        Some(d) => format!(
+            "last day: median {:.2} K, {:.0} % under",
+            d.median_rmse_k,
+            100.0 * d.share_below_threshold
+        ),
+        None => "no day scored".to_string(),
+    };
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            "4-hour prediction RMSE by hour of day",
+            (FONT, LABEL_PX + 2),
+        )
+        .margin(14)
+        .x_label_area_size(48)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0.0..24.0, 0.0..y1)
+        .map_err(draw)?;
+    plot::mesh(
+        &mut chart,
+        &format!("start hour ({last})"),
+        "median RMSE, K",
+    )
+    .map_err(draw)?;
+    let blue = RGBColor(31, 119, 180);
+    chart
+        .draw_series(
+            by_hour
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| v.is_finite())
+                .map(|(h, &v)| {
+                    let h = h as f64;
+                    Rectangle::new(
+                        [(h + 0.1, 0.0), (h + 0.9, v.min(y1))],
+                        blue.mix(0.7).filled(),
+                    )
+                }),
+        )
+        .map_err(draw)?
+        .label("median over the starts in that hour")
+        .legend(move |(x, y)| Rectangle::new([(x + 5, y - 5), (x + 17, y + 5)], blue.filled()));
+    chart
+        .draw_series(LineSeries::new(
+            [(0.0, threshold), (24.0, threshold)],
+            RGBColor(210, 40, 40).stroke_width(2),
+        ))
+        .map_err(draw)?
+        .label(format!("convergence threshold {threshold} K"))
+        .legend(|(x, y)| {
+            PathElement::new([(x, y), (x + 22, y)], RGBColor(210, 40, 40).stroke_width(2))
+        });
+    plot::legend(&mut chart, SeriesLabelPosition::UpperLeft).map_err(draw)?;
+    Ok(())
 }
 
 /// Why a residual panel has nothing to draw, if it has nothing: no such outputs in the
