@@ -23,6 +23,10 @@ use crate::transcription::{rk4_substeps, simulate, TranscriptionError};
 /// also the step of a plant loop that simulates the model the way the MPC guesses.
 pub const GUESS_MAX_STEP_S: f64 = 30.0;
 
+/// How far below the coming T_sc limit a starting point's T_cs is put, K (the coil's
+/// supply settles near its setpoint within a sample).
+pub const GUESS_T_SC_MARGIN_K: f64 = 0.5;
+
 /// What the MPC knows about the next N samples.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MpcForecast {
@@ -314,21 +318,17 @@ impl EconomicMpc {
         Ok(())
     }
 
-    /// Cold-start guess: the model simulated with u_{k−1} held, slacks at the violations.
+    /// Cold-start guess: the model simulated with u_{k−1} held (T_cs kept under the
+    /// horizon's T_sc limits, see `guess_from_inputs`), slacks at the violations.
     fn cold_guess(&mut self, input: &MpcInput<'_>) {
         let n_h = self.settings.horizon;
         let inputs = vec![input.u_prev.to_vec(); n_h];
         self.guess_from_inputs(input, &inputs);
-        let p = &mut self.problem;
-        for k in 0..n_h {
-            for (s, &v) in p.nlp.layout().input(k).to_vec().iter().zip(input.u_prev) {
-                p.nlp.set_value(*s, v);
-            }
-        }
     }
 
     /// Repairs the primal part of a warm start: states simulated under its planned
-    /// inputs from the loaded initial state, slacks at the violations (inputs kept).
+    /// inputs from the loaded initial state, slacks at the violations (inputs kept, but for
+    /// T_cs above a T_sc limit, see `guess_from_inputs`).
     fn repair_warm_start(&mut self, input: &MpcInput<'_>, w: &mut WarmStart) {
         let n_h = self.settings.horizon;
         let nlp = &self.problem.nlp;
@@ -340,17 +340,36 @@ impl EconomicMpc {
         w.x = crate::nlp::Nlp::initial_point(&self.problem.nlp);
     }
 
-    /// Sets the starting point's states from a simulation under `inputs` and the slacks
-    /// at the resulting comfort violations.
+    /// Sets the starting point's inputs to `inputs`, with T_cs,l lowered to
+    /// `T_sc^u(t_{l+1}) − GUESS_T_SC_MARGIN_K` where it is above, its states to a
+    /// simulation under them, and the slacks at the resulting comfort violations.
+    ///
+    /// Why the T_cs cap: at 03:00 the horizon first reaches the 07:00 limit T_sc ≤ 20 °C;
+    /// a start holding the night's T_cs of 29 °C has the coil off at every node, where an
+    /// identified coil network is nearly flat in T_cs, and Ipopt's restoration phase gave
+    /// up (`Infeasible`) on an NLP that has feasible points (docs/design.md §8.5).
     fn guess_from_inputs(&mut self, input: &MpcInput<'_>, inputs: &[Vec<f64>]) {
         let n_h = self.settings.horizon;
+        let t_cs_lo = self.settings.t_cs_bounds_c.0;
+        let inputs: Vec<Vec<f64>> = inputs
+            .iter()
+            .enumerate()
+            .map(|(l, u)| {
+                let mut u = u.clone();
+                let cap = (input.forecast.t_sc_upper_c[l + 1] - GUESS_T_SC_MARGIN_K).max(t_cs_lo);
+                if let Some(t_cs) = u.first_mut() {
+                    *t_cs = t_cs.min(cap);
+                }
+                u
+            })
+            .collect();
         let taus = self.problem.nlp.point_taus();
         let substeps = rk4_substeps(&taus, self.settings.dt_s, GUESS_MAX_STEP_S, 4);
         let traj = simulate(
             self.model.as_ref(),
             input.xc,
             input.xd,
-            inputs,
+            &inputs,
             input.params,
             &input.forecast.disturbances,
             self.settings.dt_s,
@@ -359,6 +378,11 @@ impl EconomicMpc {
         );
         let p = &mut self.problem;
         p.nlp.set_guess_from_trajectory(&traj);
+        for (k, u) in inputs.iter().enumerate() {
+            for (s, &v) in p.nlp.layout().input(k).to_vec().iter().zip(u) {
+                p.nlp.set_value(*s, v);
+            }
+        }
         for l in 1..=n_h {
             let (lo, hi) = self.settings.planned_band(input.forecast.comfort_c[l]);
             for (i, &(s_lo, s_hi)) in p.slacks[l - 1].clone().iter().enumerate() {
