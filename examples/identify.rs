@@ -1,6 +1,7 @@
 //! Identification from random parameters under multisine excitation (docs/design.md §10).
 //!
-//! cargo run --release --example identify -- [--form bounded|zone-aware|paper] [--days 2]
+//! cargo run --release --example identify -- [--form bounded|zone-aware|paper]
+//!     [--zone one-node|two-node] [--excitation wide|paper] [--days 2]
 //!     [--seed 1] [--plant-seed 7] [--excitation-seed 11] [--weather FILE.epw]
 //!     [--start MM-DD] [--warmup-hours 24] [--missing 0.0] [--learned-plant]
 //!     [--out report.json] [--records records.json]
@@ -27,7 +28,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 use lbmpc::building::Building;
-use lbmpc::excitation::Multisine;
+use lbmpc::excitation::{ExcitationRange, Multisine};
 use lbmpc::experiment::MonthDay;
 use lbmpc::identification::{
     offline_fit, reference_params, run_identification, warm_up, BmsLog, BuildingPlant,
@@ -50,6 +51,10 @@ struct Cli {
     /// unmeasured thermal mass, facade irradiance).
     #[arg(long, default_value_t = ZoneForm::OneNode)]
     zone: ZoneForm,
+    /// The T_cs range of the excitation (docs/design.md §10.1): wide (default, 11-30 °C) or
+    /// paper (11-24 °C).
+    #[arg(long, default_value_t = ExcitationRange::Wide)]
+    excitation: ExcitationRange,
     /// Days of identification.
     #[arg(long, default_value_t = 2.0, value_parser = days, allow_negative_numbers = true)]
     days: f64,
@@ -171,6 +176,7 @@ fn month_day(v: &str) -> Result<MonthDay, String> {
 struct Args {
     form: MapForm,
     zone: ZoneForm,
+    excitation: ExcitationRange,
     days: f64,
     seed: u64,
     plant_seed: u64,
@@ -217,6 +223,7 @@ impl TryFrom<Cli> for Args {
         Ok(Self {
             form: c.form,
             zone: c.zone,
+            excitation: c.excitation,
             days: c.days,
             seed: c.seed,
             plant_seed: c.plant_seed.unwrap_or(6 + c.seed),
@@ -247,11 +254,16 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
     let t_start = Calendar::t_s_of_date(a.start.0, a.start.1).ok_or("bad --start date")?;
     let warm_samples = (a.warmup_hours * 3600.0 / dt_s).round() as usize;
     let t0 = t_start - warm_samples as f64 * dt_s;
-    let excitation = Multisine::new(building.n_zones(), a.excitation_seed);
+    let excitation = Multisine::with_settings(
+        building.n_zones(),
+        a.excitation_seed,
+        a.excitation.settings(),
+    )?;
     println!(
-        "identify: form {:?}, zone {}, {} days from {:02}-{:02}, parameter seed {}, plant seed {}, excitation seed {}, weather {}{}",
+        "identify: form {:?}, zone {}, excitation {}, {} days from {:02}-{:02}, parameter seed {}, plant seed {}, excitation seed {}, weather {}{}",
         a.form,
         a.zone,
+        a.excitation,
         a.days,
         a.start.0,
         a.start.1,

@@ -46,6 +46,7 @@ use std::time::{Duration, Instant};
 
 use clap::Parser;
 use lbmpc::adaptive::OfflineStart;
+use lbmpc::excitation::ExcitationRange;
 use lbmpc::experiment::{
     run_experiment, BuildingSource, Console, ControllerSetup, EventSink, ExperimentConfig,
     ExperimentError, ExperimentHooks, FaultConfig, InstanceDump, LbmpcController,
@@ -163,6 +164,10 @@ struct Args {
     /// (air plus an unmeasured thermal mass, facade irradiance).
     #[arg(long, default_value_t = ZoneForm::OneNode)]
     zone: ZoneForm,
+    /// The identification's T_cs excitation (docs/design.md §10.1), which is also LBMPC's
+    /// T_cs range: wide (default, 11-30 °C, the MPC's whole range) or paper (11-24 °C).
+    #[arg(long, default_value_t = ExcitationRange::Wide)]
+    excitation: ExcitationRange,
     /// Offline start: fit the learned model to this CSV of historical BMS samples (a
     /// trajectory or identification CSV of an earlier run, or your own with the same
     /// columns) before identification, instead of starting from random parameters.
@@ -584,6 +589,7 @@ fn main() -> ExitCode {
             defences,
             ..MheSettings::default()
         },
+        excitation: args.excitation.settings(),
         offline,
     }));
     let clock = Instant::now();

@@ -1,7 +1,7 @@
 //! Multisine excitation of the supervisory setpoints for identification (docs/design.md §10).
 //!
-//! T_cs(t) = clip(17.5 + Σ_q 1.6 sin(2πt/P_q + φ_q), 11, 24) with P = 40 min, 70 min, 2 h,
-//! 5 h, 11 h; T_zs,i(t) = clip(21 + Σ_q 1.2 sin(2πt/(P_q (1 + 0.17 (i + 1))) + φ_q,i), 14, 26)
+//! T_cs(t) = clip(20 + Σ_q 2 sin(2πt/P_q + φ_q), 11, 30) with P = 40 min, 70 min, 2 h,
+//! 5 h, 11 h (the paper's 17.5 ± 1.6, clipped at 24, is `MultisineSettings::paper`); T_zs,i(t) = clip(21 + Σ_q 1.2 sin(2πt/(P_q (1 + 0.17 (i + 1))) + φ_q,i), 14, 26)
 //! with each zone's own phases. The phases are uniform on [0, 2π), drawn from a seeded
 //! `ChaCha8Rng`, so a seed fixes the whole signal. The setpoints go through the plant's PI
 //! loops, which is what lets the supply-air networks see the ranges the MPC will use.
@@ -13,7 +13,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-/// Shape of the multisine; `Default` is docs/design.md §10.
+/// Shape of the multisine; `Default` is docs/design.md §10.1: T_cs covers the MPC's whole
+/// range [11, 30] °C, because LBMPC may only use the inputs its data covered.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MultisineSettings {
     /// Centre of the cooling-coil setpoint T_cs, °C.
@@ -38,6 +39,20 @@ pub struct MultisineSettings {
 impl Default for MultisineSettings {
     fn default() -> Self {
         Self {
+            t_cs_center_c: 20.0,
+            t_cs_amplitude_k: 2.0,
+            t_cs_clip_c: (11.0, 30.0),
+            ..Self::paper()
+        }
+    }
+}
+
+impl MultisineSettings {
+    /// The paper's excitation: T_cs = 17.5 + Σ 1.6 sin, clipped to [11, 24] °C. With LBMPC
+    /// held to the inputs its data covered, the coil can then never rest at night (T_cs
+    /// at most 24 °C against mixed air of about 25 °C; docs/design.md §10.1).
+    pub fn paper() -> Self {
+        Self {
             t_cs_center_c: 17.5,
             t_cs_amplitude_k: 1.6,
             t_cs_clip_c: (11.0, 24.0),
@@ -47,6 +62,63 @@ impl Default for MultisineSettings {
             periods_s: vec![2400.0, 4200.0, 7200.0, 18_000.0, 39_600.0],
             zone_period_scale: 0.17,
         }
+    }
+}
+
+/// Which T_cs range the identification excites (`--excitation` in the examples).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExcitationRange {
+    /// T_cs over the MPC's whole range, 20 ± 2 K per sine clipped to [11, 30] °C.
+    #[default]
+    Wide,
+    /// The paper's 17.5 ± 1.6 K per sine clipped to [11, 24] °C.
+    Paper,
+}
+
+impl ExcitationRange {
+    /// Both, in the order of their names' listing.
+    pub const ALL: [ExcitationRange; 2] = [ExcitationRange::Wide, ExcitationRange::Paper];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            ExcitationRange::Wide => "wide",
+            ExcitationRange::Paper => "paper",
+        }
+    }
+
+    /// The multisine of this range.
+    pub fn settings(self) -> MultisineSettings {
+        match self {
+            ExcitationRange::Wide => MultisineSettings::default(),
+            ExcitationRange::Paper => MultisineSettings::paper(),
+        }
+    }
+}
+
+impl std::fmt::Display for ExcitationRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An excitation-range name that is none of [`ExcitationRange::ALL`]'s.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("unknown excitation range `{given}`: expected wide or paper")]
+pub struct UnknownExcitationRange {
+    /// The name given.
+    pub given: String,
+}
+
+impl std::str::FromStr for ExcitationRange {
+    type Err = UnknownExcitationRange;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        ExcitationRange::ALL
+            .into_iter()
+            .find(|r| r.name() == s)
+            .ok_or_else(|| UnknownExcitationRange { given: s.into() })
     }
 }
 

@@ -2,7 +2,7 @@
 
 use std::f64::consts::PI;
 
-use lbmpc::excitation::{ExcitationError, Multisine, MultisineSettings};
+use lbmpc::excitation::{ExcitationError, ExcitationRange, Multisine, MultisineSettings};
 
 const DAY_S: f64 = 86_400.0;
 
@@ -12,8 +12,34 @@ fn samples(m: &Multisine, days: f64) -> Vec<Vec<f64>> {
 }
 
 #[test]
-fn inputs_stay_in_the_clipping_ranges_and_cover_them() {
+fn the_wide_default_covers_the_mpcs_t_cs_range_up_to_30() {
     let m = Multisine::new(5, 3);
+    assert_eq!(m.settings(), &ExcitationRange::Wide.settings());
+    let t_cs: Vec<f64> = samples(&m, 4.0).iter().map(|v| v[0]).collect();
+    assert!(t_cs.iter().all(|&v| (11.0..=30.0).contains(&v)));
+    let (lo, hi) = t_cs
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+    // Five sines of 2 K around 20 °C reach the coil-off region (T_cs above mixed air of
+    // about 25 °C) and deep cooling within four days.
+    assert!(lo < 13.0 && hi > 27.0, "T_cs range [{lo}, {hi}]");
+    let above_25 = t_cs.iter().filter(|&&v| v > 25.0).count() as f64 / t_cs.len() as f64;
+    println!(
+        "T_cs in [{lo:.2}, {hi:.2}] °C, above 25 °C in {:.1} % of samples",
+        100.0 * above_25
+    );
+    assert!(
+        above_25 > 0.03,
+        "T_cs above 25 °C in {:.1} % of samples",
+        100.0 * above_25
+    );
+    let mean = t_cs.iter().sum::<f64>() / t_cs.len() as f64;
+    assert!((mean - 20.0).abs() < 0.8, "T_cs mean {mean}");
+}
+
+#[test]
+fn inputs_stay_in_the_clipping_ranges_and_cover_them() {
+    let m = Multisine::with_settings(5, 3, ExcitationRange::Paper.settings()).unwrap();
     let u = samples(&m, 4.0);
     let t_cs: Vec<f64> = u.iter().map(|v| v[0]).collect();
     assert!(t_cs.iter().all(|&v| (11.0..=24.0).contains(&v)));
@@ -43,7 +69,7 @@ fn matches_the_design_formula_where_not_clipped() {
         periods_s: vec![3600.0],
         t_cs_amplitude_k: 1.0,
         t_zs_amplitude_k: 1.0,
-        ..MultisineSettings::default()
+        ..MultisineSettings::paper()
     };
     let m = Multisine::with_settings(2, 9, settings).expect("valid");
     let s0 = m.t_cs_c(0.0) - 17.5;
@@ -67,7 +93,7 @@ fn clipping_applies_at_both_ends() {
     let settings = MultisineSettings {
         t_cs_amplitude_k: 10.0,
         t_zs_amplitude_k: 10.0,
-        ..MultisineSettings::default()
+        ..MultisineSettings::paper()
     };
     let m = Multisine::with_settings(1, 1, settings).expect("valid");
     let u = samples(&m, 1.0);
@@ -126,4 +152,14 @@ fn invalid_settings_are_errors() {
             ..
         }
     ));
+}
+
+#[test]
+fn range_names_round_trip_and_unknown_ones_are_named() {
+    for r in ExcitationRange::ALL {
+        assert_eq!(r.name().parse::<ExcitationRange>(), Ok(r));
+    }
+    let e = "narrow".parse::<ExcitationRange>().unwrap_err();
+    assert!(e.to_string().contains("`narrow`"), "{e}");
+    assert_eq!(MultisineSettings::paper().t_cs_clip_c, (11.0, 24.0));
 }

@@ -128,6 +128,8 @@ pub struct MheIdentification {
     pub zone: ZoneForm,
     /// MHE settings.
     pub settings: MheSettings,
+    /// The multisine of the phase (its T_cs range is also LBMPC's trust region).
+    pub excitation: MultisineSettings,
     /// Offline start: fit the parameters to this historical log first (its weather and
     /// gains are the environment's at its times).
     pub offline: Option<OfflineStart>,
@@ -139,6 +141,7 @@ impl Default for MheIdentification {
             form: MapForm::Bounded,
             zone: ZoneForm::OneNode,
             settings: MheSettings::default(),
+            excitation: MultisineSettings::default(),
             offline: None,
         }
     }
@@ -153,7 +156,7 @@ fn pre_err(e: impl std::fmt::Display) -> ExperimentError {
 
 impl MheIdentification {
     /// The adaptive controller's settings for this phase: identification over the span's
-    /// samples under the default multisine.
+    /// samples under the phase's multisine.
     fn adaptive_settings(&self, span: &PreControlSpan) -> AdaptiveSettings {
         AdaptiveSettings {
             form: self.form,
@@ -162,7 +165,7 @@ impl MheIdentification {
             mpc: LbmpcController::default_settings(),
             identification: Identification {
                 samples: span.n_samples,
-                excitation: Excitation::Multisine(MultisineSettings::default()),
+                excitation: Excitation::Multisine(self.excitation.clone()),
             },
         }
     }
