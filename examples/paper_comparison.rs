@@ -45,7 +45,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use lbmpc::adaptive::OfflineStart;
+use lbmpc::adaptive::{BackoffRule, EarnedBackoff, OfflineStart};
 use lbmpc::excitation::ExcitationRange;
 use lbmpc::experiment::{
     run_experiment, BuildingSource, Console, ControllerSetup, EventSink, ExperimentConfig,
@@ -95,9 +95,12 @@ struct Args {
     /// With --dump-instances: write every K-th sample's instance.
     #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
     every: u64,
-    /// LBMPC's comfort back-off in K: it plans for the band narrowed by this on each side.
-    #[arg(long, value_name = "K")]
-    lbmpc_backoff: Option<f64>,
+    /// LBMPC's comfort back-off: K (it plans for the band narrowed by this on each side;
+    /// default 0.4), or `earned` (per horizon step and side, the 90 % quantile of its own
+    /// plans' zone-prediction errors over the last day, 0.4 K until it knows enough;
+    /// docs/design.md §10.4).
+    #[arg(long, value_name = "K|earned", value_parser = parse_backoff)]
+    lbmpc_backoff: Option<Backoff>,
     /// Only redraw the figures from the results already in --out (no simulation).
     #[arg(long)]
     plot_only: bool,
@@ -512,6 +515,25 @@ fn plot_only(out: &std::path::Path) -> ExitCode {
     }
 }
 
+/// `--lbmpc-backoff`: a constant in K, or the earned back-off.
+#[derive(Debug, Clone, Copy)]
+enum Backoff {
+    Constant(f64),
+    Earned,
+}
+
+fn parse_backoff(s: &str) -> Result<Backoff, String> {
+    if s == "earned" {
+        return Ok(Backoff::Earned);
+    }
+    match s.parse::<f64>() {
+        Ok(k) if k.is_finite() && k >= 0.0 => Ok(Backoff::Constant(k)),
+        _ => Err(format!(
+            "`{s}` is neither a back-off in K (finite, >= 0) nor `earned`"
+        )),
+    }
+}
+
 fn main() -> ExitCode {
     let args = Args::parse();
     args.linear_solver.set_default();
@@ -537,15 +559,26 @@ fn main() -> ExitCode {
         ..ExperimentHooks::default()
     };
     if let Some(b) = args.lbmpc_backoff {
-        let settings = MpcSettings {
-            comfort_backoff_k: b,
-            ..LbmpcController::default_settings()
+        let (settings, rule) = match b {
+            Backoff::Constant(k) => (
+                MpcSettings {
+                    comfort_backoff_k: k,
+                    ..LbmpcController::default_settings()
+                },
+                BackoffRule::Constant,
+            ),
+            Backoff::Earned => (
+                LbmpcController::default_settings(),
+                BackoffRule::Earned(EarnedBackoff::default()),
+            ),
         };
         hooks.registry.register_using_handoff(
             "lbmpc",
             Box::new(move |s: &ControllerSetup<'_>| {
-                Ok(Box::new(LbmpcController::new(s, settings.clone())?)
-                    as Box<dyn SupervisoryController>)
+                Ok(
+                    Box::new(LbmpcController::new(s, settings.clone())?.with_backoff(rule)?)
+                        as Box<dyn SupervisoryController>,
+                )
             }),
         );
     }

@@ -4,12 +4,13 @@
 //! applied, and bad input is a clear error.
 
 use lbmpc::adaptive::{
-    AdaptiveController, AdaptiveError, AdaptiveSettings, BmsSample, Excitation, Identification,
+    AdaptiveController, AdaptiveError, AdaptiveSettings, BackoffRule, BmsSample, EarnedBackoff,
+    Excitation, Identification,
 };
 use lbmpc::building::Building;
 use lbmpc::experiment::bms_sample;
 use lbmpc::mhe::MheSettings;
-use lbmpc::mpc::MpcSettings;
+use lbmpc::mpc::{InputSource, MpcSettings};
 use lbmpc::plant::{Simulator, SimulatorConfig};
 use lbmpc::site::{Forecast, Site};
 use lbmpc::weather::{Calendar, Weather};
@@ -287,4 +288,107 @@ fn a_warm_start_saved_in_the_old_shape_still_reads_and_writes_the_same() {
         })
     );
     assert_eq!(serde_json::to_string(&snapshot).unwrap(), old);
+}
+
+#[test]
+fn the_earned_backoff_narrows_the_band_by_the_plans_own_errors() {
+    let building = Building::office5();
+    let env = Site::new(Weather::embedded_june_miami(), building.clone()).unwrap();
+    let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 8.0 * 3600.0;
+    let params = env.plant_params().clone();
+    let mut sim = Simulator::new(
+        params.clone(),
+        SimulatorConfig {
+            seed: 4,
+            ..SimulatorConfig::default()
+        },
+        params.initial_state(23.5),
+        t0,
+    )
+    .unwrap();
+    let horizon = 6;
+    let rule = EarnedBackoff {
+        min_samples: 3,
+        window_samples: 50,
+        ..EarnedBackoff::default()
+    };
+    let settings = AdaptiveSettings {
+        mhe: MheSettings {
+            horizon: 6,
+            ..MheSettings::default()
+        },
+        mpc: MpcSettings {
+            horizon,
+            comfort_backoff_k: 0.4,
+            ..MpcSettings::default()
+        },
+        identification: Identification {
+            samples: 6,
+            ..Identification::default()
+        },
+        ..AdaptiveSettings::default()
+    };
+    let mut a = AdaptiveController::new(&building, settings, 3)
+        .unwrap()
+        .with_backoff(BackoffRule::Earned(rule))
+        .unwrap();
+    assert_eq!(
+        a.mpc_settings().comfort_backoff_k,
+        0.0,
+        "the band comes narrowed"
+    );
+    let samples = 18;
+    let forecast = Forecast::new(&env, t0, 300.0, samples + horizon + 1);
+    let mut m = sim.measure(&env).unwrap();
+    let mut optimal = 0;
+    let mut planned = Vec::new();
+    for k in 0..samples {
+        let view = forecast.view(k, horizon).unwrap();
+        let f = view.learned_mpc_forecast();
+        let sample = bms_sample(&m, &view);
+        planned.push((f.comfort_c.clone(), a.planned_comfort_c(&f)));
+        let out = a.step(&sample, &f).unwrap();
+        if out.source == Some(InputSource::Optimal) {
+            optimal += 1;
+        }
+        m = sim.advance(&out.u, &env).unwrap();
+    }
+    assert!(optimal >= 8, "{optimal} optimal MPC steps");
+    // Before any plan: the constant on both sides at every node but node 0.
+    let (band, first) = &planned[0];
+    assert_eq!(first[0], band[0]);
+    for l in 1..=horizon {
+        assert!((first[l].0 - (band[l].0 + 0.4)).abs() < 1e-12);
+        assert!((first[l].1 - (band[l].1 - 0.4)).abs() < 1e-12);
+    }
+    // At the end: one error per zone for each optimal plan that reached step 1 (all five
+    // zones measured), and the band narrowed by the errors' quantiles, which differ from
+    // the constant and from step to step (a model from 6 samples of data errs a lot).
+    let errors = a.prediction_errors();
+    assert!(errors.count(1) >= 5 * (optimal - 1), "{}", errors.count(1));
+    let (band, last) = planned.last().unwrap();
+    let mut backoffs = Vec::new();
+    for l in 1..=3 {
+        let (b_lo, b_hi) = errors.backoff_k(l, &rule, 5, 0.4);
+        assert!((0.0..=rule.max_k).contains(&b_lo) && (0.0..=rule.max_k).contains(&b_hi));
+        backoffs.push((b_lo, b_hi));
+        // `errors` is one sample newer than what the last step planned with; at step 1..3
+        // the last step's band lies between the constant-free band and the clamp.
+        assert!(last[l].0 >= band[l].0 && last[l].1 <= band[l].1);
+    }
+    println!("earned back-off (lower, upper) at steps 1-3: {backoffs:?}");
+    assert!(
+        backoffs
+            .iter()
+            .any(|&(lo, hi)| (lo - 0.4).abs() > 1e-6 || (hi - 0.4).abs() > 1e-6),
+        "the earned back-off is not the constant: {backoffs:?}"
+    );
+    // The errors survive a save and restore.
+    let state_file =
+        std::env::temp_dir().join(format!("lbmpc-backoff-{}.json", std::process::id()));
+    a.save(&state_file).unwrap();
+    let b = AdaptiveController::load(&state_file).unwrap();
+    assert_eq!(b.prediction_errors(), a.prediction_errors());
+    assert_eq!(b.settings().backoff, BackoffRule::Earned(rule));
+    let _ = std::fs::remove_file(&state_file);
 }

@@ -36,6 +36,7 @@
 //! # Ok::<(), lbmpc::adaptive::AdaptiveError>(())
 //! ```
 
+mod backoff;
 mod settings;
 mod state;
 mod trust_region;
@@ -44,6 +45,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+pub use backoff::{BackoffRule, EarnedBackoff, PredictionErrors};
 pub use settings::{AdaptiveSettings, Excitation, Identification, IterationLimits};
 pub use state::{AdaptiveState, ADAPTIVE_STATE_SCHEMA};
 pub use trust_region::InputRange;
@@ -175,6 +177,7 @@ pub struct AdaptiveController {
     rbc: Rbc,
     samples: usize,
     u_prev: Option<Vec<f64>>,
+    prediction_errors: PredictionErrors,
 }
 
 impl AdaptiveController {
@@ -263,6 +266,7 @@ impl AdaptiveController {
             mpc,
             samples,
             u_prev,
+            prediction_errors: PredictionErrors::default(),
         })
     }
 
@@ -273,6 +277,55 @@ impl AdaptiveController {
         let settings = effective_mpc(&self.settings, &self.input_range, self.samples)?;
         self.mpc = EconomicMpc::new(Arc::new(self.model.clone()), settings)?;
         Ok(self)
+    }
+
+    /// The same controller narrowing its comfort band by `rule` (a new MPC, cold): the
+    /// earned back-off plans with the MPC's own back-off at 0 and narrows the band per node
+    /// instead, falling back to `comfort_backoff_k` where it knows too few errors.
+    pub fn with_backoff(mut self, rule: BackoffRule) -> Result<Self, AdaptiveError> {
+        if let BackoffRule::Earned(e) = &rule {
+            e.validate().map_err(|reason| {
+                AdaptiveError::Mpc(MpcError::Setting {
+                    field: "backoff",
+                    value: format!("{e:?}"),
+                    reason,
+                })
+            })?;
+        }
+        self.settings.backoff = rule;
+        let settings = effective_mpc(&self.settings, &self.input_range, self.samples)?;
+        self.mpc = EconomicMpc::new(Arc::new(self.model.clone()), settings)?;
+        Ok(self)
+    }
+
+    /// The recent plans' prediction errors (what the earned back-off is made of).
+    pub fn prediction_errors(&self) -> &PredictionErrors {
+        &self.prediction_errors
+    }
+
+    /// The comfort band per node 0..=N that the MPC plans against with `forecast` now:
+    /// the forecast's band narrowed on each side by the constant `comfort_backoff_k`, or
+    /// under the earned back-off by each node's and side's own (at most to the band's
+    /// middle; node 0 is data and keeps the forecast's band).
+    pub fn planned_comfort_c(&self, forecast: &MpcForecast) -> Vec<(f64, f64)> {
+        let n = self.model.n_zones();
+        let constant = self.settings.mpc.comfort_backoff_k;
+        forecast
+            .comfort_c
+            .iter()
+            .enumerate()
+            .map(|(l, &(lo, hi))| {
+                let (b_lo, b_hi) = match &self.settings.backoff {
+                    _ if l == 0 => (0.0, 0.0),
+                    BackoffRule::Constant => (constant, constant),
+                    BackoffRule::Earned(rule) => {
+                        self.prediction_errors.backoff_k(l, rule, n, constant)
+                    }
+                };
+                let half = 0.5 * (hi - lo).max(0.0);
+                (lo + b_lo.min(half), hi - b_hi.min(half))
+            })
+            .collect()
     }
 
     /// The same controller taking over from setpoints `u` already in force (a service
@@ -385,13 +438,21 @@ impl AdaptiveController {
                 }
             }
             let u_prev = self.u_prev.clone().unwrap_or_else(|| self.rest_input());
+            // Under the earned back-off the MPC's own is 0 and the band comes narrowed.
+            let earned = match &self.settings.backoff {
+                BackoffRule::Earned(_) => Some(MpcForecast {
+                    comfort_c: self.planned_comfort_c(forecast),
+                    ..forecast.clone()
+                }),
+                BackoffRule::Constant => None,
+            };
             let step = self.mpc.step_limited(
                 &MpcInput {
                     xc: &estimate.xc,
                     xd: &estimate.xd,
                     params: &estimate.params,
                     u_prev: &u_prev,
-                    forecast,
+                    forecast: earned.as_ref().unwrap_or(forecast),
                 },
                 limits.mpc_max_iter,
             )?;
@@ -401,6 +462,16 @@ impl AdaptiveController {
             };
             (u, Some(step))
         };
+        let plan = mpc
+            .as_ref()
+            .filter(|s| s.source == InputSource::Optimal)
+            .map(|s| s.predicted_zones_c.as_slice());
+        let window = match &self.settings.backoff {
+            BackoffRule::Earned(rule) => rule.window_samples,
+            BackoffRule::Constant => EarnedBackoff::default().window_samples,
+        };
+        self.prediction_errors
+            .record(&sample.t_zone_c, plan, self.settings.mpc.horizon, window);
         self.samples += 1;
         self.u_prev = Some(u.clone());
         Ok(AdaptiveStep {
@@ -456,6 +527,7 @@ impl AdaptiveController {
             samples: self.samples,
             u_prev: self.u_prev.clone(),
             rbc: self.rbc.clone(),
+            prediction_errors: self.prediction_errors.clone(),
         }
     }
 
@@ -483,6 +555,7 @@ impl AdaptiveController {
         )?;
         ctl.mpc.restore(state.mpc);
         ctl.rbc = state.rbc;
+        ctl.prediction_errors = state.prediction_errors;
         Ok(ctl)
     }
 }
@@ -505,8 +578,13 @@ fn effective_mpc(
     samples: usize,
 ) -> Result<MpcSettings, AdaptiveError> {
     let id = &settings.identification;
-    match id.excitation {
-        Excitation::Rbc if id.samples == 0 || samples < id.samples => Ok(settings.mpc.clone()),
-        _ => range.narrow(&settings.mpc),
+    let mut mpc = match id.excitation {
+        Excitation::Rbc if id.samples == 0 || samples < id.samples => settings.mpc.clone(),
+        _ => range.narrow(&settings.mpc)?,
+    };
+    if matches!(settings.backoff, BackoffRule::Earned(_)) {
+        // The controller narrows the band per node itself (`earned_forecast`).
+        mpc.comfort_backoff_k = 0.0;
     }
+    Ok(mpc)
 }

@@ -8,6 +8,8 @@ use crate::mhe::MheSettings;
 use crate::model::{MapForm, ZoneForm};
 use crate::mpc::MpcSettings;
 
+use super::BackoffRule;
+
 /// Settings of the adaptive controller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AdaptiveSettings {
@@ -23,6 +25,10 @@ pub struct AdaptiveSettings {
     pub mpc: MpcSettings,
     /// How the controller identifies before the MPC takes over.
     pub identification: Identification,
+    /// How the comfort band the MPC plans against is narrowed (absent in states saved
+    /// before it: the constant `mpc.comfort_backoff_k`).
+    #[serde(default)]
+    pub backoff: BackoffRule,
 }
 
 impl Default for AdaptiveSettings {
@@ -36,6 +42,7 @@ impl Default for AdaptiveSettings {
                 ..MpcSettings::learned()
             },
             identification: Identification::default(),
+            backoff: BackoffRule::Constant,
         }
     }
 }

@@ -42,6 +42,10 @@ pub struct AdaptiveState {
     /// The RBC (identification excitation and MPC fallback) with its reheat switches, so
     /// a restored controller keeps their dwell.
     pub rbc: crate::controller::Rbc,
+    /// The recent plans and their prediction errors (the earned back-off; absent in states
+    /// saved before it: none yet).
+    #[serde(default)]
+    pub prediction_errors: super::PredictionErrors,
 }
 
 fn state_error(path: &Path) -> impl Fn(String) -> AdaptiveError + '_ {

@@ -12,8 +12,8 @@ use super::{
     SupervisoryController,
 };
 use crate::adaptive::{
-    AdaptiveController, AdaptiveSettings, BmsSample, Excitation, Identification, IterationLimits,
-    OfflineStart,
+    AdaptiveController, AdaptiveSettings, BackoffRule, BmsSample, Excitation, Identification,
+    IterationLimits, OfflineStart,
 };
 use crate::excitation::MultisineSettings;
 use crate::identification::{IdentificationConfig, IdentificationScorer, ScoredSample};
@@ -167,6 +167,7 @@ impl MheIdentification {
                 samples: span.n_samples,
                 excitation: Excitation::Multisine(self.excitation.clone()),
             },
+            backoff: BackoffRule::Constant,
         }
     }
 }
@@ -314,6 +315,18 @@ impl LbmpcController {
             recorder: InstanceRecorder::new(setup, ModelKind::Learned { spec }, "lbmpc")?,
             ctl,
         })
+    }
+}
+
+impl LbmpcController {
+    /// The same LBMPC narrowing its comfort band by `rule` (see
+    /// [`AdaptiveController::with_backoff`]).
+    pub fn with_backoff(mut self, rule: BackoffRule) -> Result<Self, ControllerError> {
+        self.ctl = self
+            .ctl
+            .with_backoff(rule)
+            .map_err(|e| ControllerError::Other(Box::new(e)))?;
+        Ok(self)
     }
 }
 

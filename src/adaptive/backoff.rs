@@ -1,0 +1,248 @@
+//! The comfort back-off the identified model earns (docs/design.md §10.4): per horizon step
+//! l and side of the band, a quantile of the zone-prediction errors of the MPC's own recent
+//! plans at that step, instead of one constant for every step.
+//!
+//! A plan made at sample k predicts the zones at nodes k+1..k+N; when sample k+l arrives,
+//! its measured zones minus the plan's node-l prediction is one error at step l. The errors
+//! above zero (warmer than planned) set the back-off from the upper band edge, those below
+//! zero the one from the lower edge, so a model that errs one way is not penalised both.
+
+use std::collections::VecDeque;
+
+use serde::{Deserialize, Serialize};
+
+/// How LBMPC narrows the comfort band it plans against.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BackoffRule {
+    /// `MpcSettings::comfort_backoff_k` on both sides at every node.
+    #[default]
+    Constant,
+    /// Per node and side, the quantile of the recent prediction errors at that step
+    /// (the constant where too few errors are known yet).
+    Earned(EarnedBackoff),
+}
+
+/// Settings of the earned back-off.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EarnedBackoff {
+    /// Quantile of the errors at a step (0.9: nine of ten predictions were no further off).
+    pub quantile: f64,
+    /// Samples of errors kept per step (288: the last day).
+    pub window_samples: usize,
+    /// With fewer samples of errors than this at a step, the constant back-off applies there.
+    pub min_samples: usize,
+    /// Largest back-off on a side, K.
+    pub max_k: f64,
+}
+
+impl Default for EarnedBackoff {
+    fn default() -> Self {
+        Self {
+            quantile: 0.9,
+            window_samples: 288,
+            min_samples: 36,
+            max_k: 1.5,
+        }
+    }
+}
+
+impl EarnedBackoff {
+    /// Checks the ranges; names the field that is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.quantile > 0.0 && self.quantile < 1.0) {
+            return Err(format!(
+                "backoff quantile = {}: must lie in (0, 1)",
+                self.quantile
+            ));
+        }
+        if self.window_samples == 0 || self.min_samples > self.window_samples {
+            return Err(format!(
+                "backoff window_samples = {}, min_samples = {}: need 0 < min <= window",
+                self.window_samples, self.min_samples
+            ));
+        }
+        if !(self.max_k.is_finite() && self.max_k >= 0.0) {
+            return Err(format!(
+                "backoff max_k = {}: must be finite and >= 0",
+                self.max_k
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The recent plans and their errors per step.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PredictionErrors {
+    /// `plans[a]`: the zones the plan made a + 1 samples ago predicted at its nodes 1..=N
+    /// (empty where that sample had no plan: identification, a failed solve).
+    plans: VecDeque<Vec<Vec<f64>>>,
+    /// `errors[l − 1]`: measured minus predicted zone temperature at step l, one entry per
+    /// zone and sample, oldest first.
+    errors: Vec<VecDeque<f64>>,
+}
+
+impl PredictionErrors {
+    /// Scores the stored plans against the zones measured now (NaN: missing, skipped), then
+    /// stores `plan` (the zones of this sample's plan at nodes 1..=N, if it has one).
+    pub fn record(
+        &mut self,
+        measured_zone_c: &[f64],
+        plan: Option<&[Vec<f64>]>,
+        horizon: usize,
+        window_samples: usize,
+    ) {
+        if self.errors.len() != horizon {
+            self.errors = vec![VecDeque::new(); horizon];
+            self.plans.clear();
+        }
+        let keep = window_samples * measured_zone_c.len().max(1);
+        for (a, p) in self.plans.iter().enumerate() {
+            let Some(predicted) = p.get(a) else { continue };
+            let errors = &mut self.errors[a];
+            for (&y, &y_hat) in measured_zone_c.iter().zip(predicted) {
+                if y.is_finite() && y_hat.is_finite() {
+                    errors.push_back(y - y_hat);
+                }
+            }
+            while errors.len() > keep {
+                errors.pop_front();
+            }
+        }
+        self.plans
+            .push_front(plan.map(<[Vec<f64>]>::to_vec).unwrap_or_default());
+        self.plans.truncate(horizon);
+    }
+
+    /// Errors known at step l (1..=N).
+    pub fn count(&self, l: usize) -> usize {
+        self.errors.get(l.wrapping_sub(1)).map_or(0, VecDeque::len)
+    }
+
+    /// The back-off (from the lower edge, from the upper edge) in K at step l (1..=N):
+    /// the `quantile` of how much colder, and how much warmer, the zones were than planned,
+    /// in [0, max_k]; `fallback_k` on both sides with fewer than `min_samples` samples of
+    /// errors (`n_zones` per sample).
+    pub fn backoff_k(
+        &self,
+        l: usize,
+        rule: &EarnedBackoff,
+        n_zones: usize,
+        fallback_k: f64,
+    ) -> (f64, f64) {
+        let Some(errors) = self.errors.get(l.wrapping_sub(1)) else {
+            return (fallback_k, fallback_k);
+        };
+        if errors.len() < rule.min_samples * n_zones.max(1) {
+            return (fallback_k, fallback_k);
+        }
+        let warmer: Vec<f64> = errors.iter().copied().collect();
+        let colder: Vec<f64> = errors.iter().map(|e| -e).collect();
+        let clamp = |v: f64| v.clamp(0.0, rule.max_k);
+        (
+            clamp(quantile(colder, rule.quantile)),
+            clamp(quantile(warmer, rule.quantile)),
+        )
+    }
+}
+
+/// The q-quantile of `v` (linear interpolation between order statistics); NaN if empty.
+fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let pos = q.clamp(0.0, 1.0) * (v.len() - 1) as f64;
+    let (i, frac) = (pos.floor() as usize, pos.fract());
+    match v.get(i + 1) {
+        Some(&next) => v[i] + frac * (next - v[i]),
+        None => v[i],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantiles_interpolate_between_order_statistics() {
+        assert_eq!(quantile(vec![3.0, 1.0, 2.0], 0.5), 2.0);
+        assert!((quantile((0..=10).map(f64::from).collect(), 0.9) - 9.0).abs() < 1e-12);
+        assert!((quantile(vec![0.0, 1.0], 0.25) - 0.25).abs() < 1e-12);
+        assert!(quantile(Vec::new(), 0.5).is_nan());
+    }
+
+    #[test]
+    fn errors_are_matched_to_the_step_they_were_predicted_for() {
+        // One zone; every plan predicts 20 + l °C at node l; the zone always measures 21.
+        let mut e = PredictionErrors::default();
+        let plan: Vec<Vec<f64>> = (1..=3).map(|l| vec![20.0 + l as f64]).collect();
+        for _ in 0..5 {
+            e.record(&[21.0], Some(&plan), 3, 10);
+        }
+        // Step 1 predicted 21 (error 0), step 2 predicted 22 (−1), step 3 predicted 23 (−2).
+        let rule = EarnedBackoff {
+            min_samples: 1,
+            ..EarnedBackoff::default()
+        };
+        assert_eq!(e.count(1), 4);
+        assert_eq!(e.count(3), 2);
+        assert_eq!(e.backoff_k(1, &rule, 1, 0.4), (0.0, 0.0));
+        assert_eq!(e.backoff_k(2, &rule, 1, 0.4), (1.0, 0.0));
+        assert_eq!(
+            e.backoff_k(3, &rule, 1, 0.4),
+            (1.5, 0.0),
+            "clamped at max_k"
+        );
+        // A step with too few errors gets the constant.
+        let strict = EarnedBackoff {
+            min_samples: 3,
+            ..rule
+        };
+        assert_eq!(e.backoff_k(3, &strict, 1, 0.4), (0.4, 0.4));
+    }
+
+    #[test]
+    fn samples_without_a_plan_and_missing_readings_add_no_error() {
+        let mut e = PredictionErrors::default();
+        let plan = vec![vec![20.0, 20.0]; 2];
+        e.record(&[20.5, 20.5], Some(&plan), 2, 10);
+        e.record(&[f64::NAN, 19.0], None, 2, 10);
+        assert_eq!(e.count(1), 1, "one zone missing");
+        e.record(&[21.0, 21.0], None, 2, 10);
+        // The plan made two samples ago scores at step 2; the sample without a plan none.
+        assert_eq!(e.count(1), 1);
+        assert_eq!(e.count(2), 2);
+    }
+
+    #[test]
+    fn the_window_keeps_the_newest_errors() {
+        let mut e = PredictionErrors::default();
+        let plan = vec![vec![20.0]];
+        for k in 0..50 {
+            e.record(&[20.0 + k as f64 * 0.01], Some(&plan), 1, 8);
+        }
+        assert_eq!(e.count(1), 8);
+        let rule = EarnedBackoff {
+            min_samples: 8,
+            window_samples: 8,
+            quantile: 0.5,
+            max_k: 5.0,
+        };
+        // The newest 8 errors are 0.42..0.49 K warmer: median 0.455.
+        let (lo, hi) = e.backoff_k(1, &rule, 1, 0.4);
+        assert_eq!(lo, 0.0);
+        assert!((hi - 0.455).abs() < 1e-9, "{hi}");
+    }
+
+    #[test]
+    fn bad_settings_are_named() {
+        let bad = EarnedBackoff {
+            quantile: 1.0,
+            ..EarnedBackoff::default()
+        };
+        assert!(bad.validate().unwrap_err().contains("quantile"));
+        assert!(EarnedBackoff::default().validate().is_ok());
+    }
+}
