@@ -204,7 +204,7 @@ fn bad_input_to_the_controller_is_a_clear_error() {
     // MPC bounds that miss the multisine's range entirely leave no admissible input.
     let e = ctl
         .with_mpc_settings(MpcSettings {
-            t_cs_bounds_c: (25.0, 30.0),
+            t_cs_bounds_c: (31.0, 35.0),
             ..MpcSettings::learned()
         })
         .err()

@@ -110,10 +110,10 @@ fn the_experiment_adapter_and_the_controller_give_identical_setpoints() {
     // The trust region of a multisine identification: its clipping range, within the MPC's
     // own bounds.
     let s = direct.mpc_settings();
-    assert_eq!(s.t_cs_bounds_c, (11.0, 24.0));
+    assert_eq!(s.t_cs_bounds_c, (11.0, 30.0));
     assert_eq!(s.t_zs_bounds_c, (14.0, 26.0));
     let setpoints_in_region = seen[IDENTIFICATION..].iter().all(|(_, u, _)| {
-        (11.0..=24.0).contains(&u[0]) && u[1..].iter().all(|v| (14.0..=26.0).contains(v))
+        (11.0..=30.0).contains(&u[0]) && u[1..].iter().all(|v| (14.0..=26.0).contains(v))
     });
     assert!(
         setpoints_in_region,

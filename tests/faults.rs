@@ -6,7 +6,7 @@
 mod mhe_support;
 
 use lbmpc::building::Building;
-use lbmpc::excitation::Multisine;
+use lbmpc::excitation::{Multisine, MultisineSettings};
 use lbmpc::experiment::{FaultConfig, FaultCounts, FaultInjector, FaultReport, Scenario, Summary};
 use lbmpc::identification::{reference_params, IdentificationPlant};
 use lbmpc::mhe::{
@@ -236,7 +236,9 @@ fn running_mhe(settings: MheSettings, samples: usize) -> (MovingHorizonEstimator
     let p = reference_params(&model, &Building::office5()).unwrap();
     let mut plant = mhe_support::learned_plant(&model, 1);
     let n = model.n_zones();
-    let exc = Multisine::new(n, 1);
+    // The paper's excitation: the guard fixtures below (which parameter sets replay badly
+    // over these first 50 minutes of 1 June) were chosen on its data.
+    let exc = Multisine::with_settings(n, 1, MultisineSettings::paper()).unwrap();
     let data = mhe_support::record(&mut plant as &mut dyn IdentificationPlant, &exc, samples);
     let mut mhe = MovingHorizonEstimator::new(model, settings, p.clone()).unwrap();
     let mut u_prev: Option<Vec<f64>> = None;
