@@ -15,22 +15,25 @@ use lbmpc::plant::{Simulator, SimulatorConfig};
 use lbmpc::site::{Forecast, Site};
 use lbmpc::weather::{Calendar, Weather};
 
-#[test]
-fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
+/// office5 on the embedded weather, its plant starting at 23.5 °C on 5 June at `hour`.
+fn office5_plant(hour: f64, config: SimulatorConfig) -> (Building, Site, Simulator, f64) {
     let building = Building::office5();
     let env = Site::new(Weather::embedded_june_miami(), building.clone()).unwrap();
-    let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 6.0 * 3600.0;
+    let t0 = Calendar::t_s_of_date(6, 5).unwrap() + hour * 3600.0;
     let params = env.plant_params().clone();
-    let mut sim = Simulator::new(
-        params.clone(),
+    let sim = Simulator::new(params.clone(), config, params.initial_state(23.5), t0).unwrap();
+    (building, env, sim, t0)
+}
+
+#[test]
+fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
+    let (building, env, mut sim, t0) = office5_plant(
+        6.0,
         SimulatorConfig {
             seed: 4,
             ..SimulatorConfig::default()
         },
-        params.initial_state(23.5),
-        t0,
-    )
-    .unwrap();
+    );
     let horizon = 12;
     let settings = AdaptiveSettings {
         mhe: MheSettings {
@@ -96,17 +99,7 @@ fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
 
 #[test]
 fn an_rbc_identification_learns_its_trust_region_from_the_inputs_it_applied() {
-    let building = Building::office5();
-    let env = Site::new(Weather::embedded_june_miami(), building.clone()).unwrap();
-    let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 8.0 * 3600.0;
-    let params = env.plant_params().clone();
-    let mut sim = Simulator::new(
-        params.clone(),
-        SimulatorConfig::default(),
-        params.initial_state(23.5),
-        t0,
-    )
-    .unwrap();
+    let (building, env, mut sim, t0) = office5_plant(8.0, SimulatorConfig::default());
     let horizon = 6;
     let samples = 8;
     let settings = AdaptiveSettings {
@@ -292,20 +285,13 @@ fn a_warm_start_saved_in_the_old_shape_still_reads_and_writes_the_same() {
 
 #[test]
 fn the_earned_backoff_narrows_the_band_by_the_plans_own_errors() {
-    let building = Building::office5();
-    let env = Site::new(Weather::embedded_june_miami(), building.clone()).unwrap();
-    let t0 = Calendar::t_s_of_date(6, 5).unwrap() + 8.0 * 3600.0;
-    let params = env.plant_params().clone();
-    let mut sim = Simulator::new(
-        params.clone(),
+    let (building, env, mut sim, t0) = office5_plant(
+        8.0,
         SimulatorConfig {
             seed: 4,
             ..SimulatorConfig::default()
         },
-        params.initial_state(23.5),
-        t0,
-    )
-    .unwrap();
+    );
     let horizon = 6;
     let rule = EarnedBackoff {
         min_samples: 3,

@@ -137,22 +137,30 @@ impl PredictionErrors {
         if errors.len() < rule.min_samples * n_zones.max(1) {
             return (fallback_k, fallback_k);
         }
-        let warmer: Vec<f64> = errors.iter().copied().collect();
-        let colder: Vec<f64> = errors.iter().map(|e| -e).collect();
+        let mut sorted: Vec<f64> = errors.iter().copied().collect();
+        sorted.sort_by(f64::total_cmp);
         let clamp = |v: f64| v.clamp(0.0, rule.max_k);
+        // The q-quantile of how much colder is minus the (1 − q)-quantile of the errors.
         (
-            clamp(quantile(colder, rule.quantile)),
-            clamp(quantile(warmer, rule.quantile)),
+            clamp(-quantile_sorted(&sorted, 1.0 - rule.quantile)),
+            clamp(quantile_sorted(&sorted, rule.quantile)),
         )
     }
 }
 
 /// The q-quantile of `v` (linear interpolation between order statistics); NaN if empty.
+#[cfg(test)]
 fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    quantile_sorted(&v, q)
+}
+
+/// The q-quantile of the ascending `v` (linear interpolation between order statistics);
+/// NaN if empty.
+fn quantile_sorted(v: &[f64], q: f64) -> f64 {
     if v.is_empty() {
         return f64::NAN;
     }
-    v.sort_by(f64::total_cmp);
     let pos = q.clamp(0.0, 1.0) * (v.len() - 1) as f64;
     let (i, frac) = (pos.floor() as usize, pos.fract());
     match v.get(i + 1) {

@@ -57,7 +57,9 @@ use crate::identification::{offline_fit, BmsLog, IdentificationError, OfflineFit
 use crate::mhe::{DefenceCounts, MheError, MheEstimate, MovingHorizonEstimator};
 use crate::model::learned::Measured;
 use crate::model::{LearnedModel, LearnedModelSpec};
-use crate::mpc::{EconomicMpc, InputSource, MpcError, MpcForecast, MpcInput, MpcSettings, MpcStep};
+use crate::mpc::{
+    narrow_band, EconomicMpc, InputSource, MpcError, MpcForecast, MpcInput, MpcSettings, MpcStep,
+};
 use crate::nlp::WarmStart;
 
 /// One sample of building-management data (NaN marks a missing value).
@@ -305,8 +307,8 @@ impl AdaptiveController {
 
     /// The comfort band per node 0..=N that the MPC plans against with `forecast` now:
     /// the forecast's band narrowed on each side by the constant `comfort_backoff_k`, or
-    /// under the earned back-off by each node's and side's own (at most to the band's
-    /// middle; node 0 is data and keeps the forecast's band).
+    /// under the earned back-off by each node's and side's own (node 0 is data and keeps
+    /// the forecast's band).
     pub fn planned_comfort_c(&self, forecast: &MpcForecast) -> Vec<(f64, f64)> {
         let n = self.model.n_zones();
         let constant = self.settings.mpc.comfort_backoff_k;
@@ -314,7 +316,7 @@ impl AdaptiveController {
             .comfort_c
             .iter()
             .enumerate()
-            .map(|(l, &(lo, hi))| {
+            .map(|(l, &band)| {
                 let (b_lo, b_hi) = match &self.settings.backoff {
                     _ if l == 0 => (0.0, 0.0),
                     BackoffRule::Constant => (constant, constant),
@@ -322,8 +324,7 @@ impl AdaptiveController {
                         self.prediction_errors.backoff_k(l, rule, n, constant)
                     }
                 };
-                let half = 0.5 * (hi - lo).max(0.0);
-                (lo + b_lo.min(half), hi - b_hi.min(half))
+                narrow_band(band, b_lo, b_hi)
             })
             .collect()
     }
@@ -462,16 +463,20 @@ impl AdaptiveController {
             };
             (u, Some(step))
         };
-        let plan = mpc
-            .as_ref()
-            .filter(|s| s.source == InputSource::Optimal)
-            .map(|s| s.predicted_zones_c.as_slice());
-        let window = match &self.settings.backoff {
-            BackoffRule::Earned(rule) => rule.window_samples,
-            BackoffRule::Constant => EarnedBackoff::default().window_samples,
-        };
-        self.prediction_errors
-            .record(&sample.t_zone_c, plan, self.settings.mpc.horizon, window);
+        // Only the earned back-off reads the errors: with the constant they would only grow
+        // the saved state (up to N × 288 × n numbers).
+        if let BackoffRule::Earned(rule) = &self.settings.backoff {
+            let plan = mpc
+                .as_ref()
+                .filter(|s| s.source == InputSource::Optimal)
+                .map(|s| s.predicted_zones_c.as_slice());
+            self.prediction_errors.record(
+                &sample.t_zone_c,
+                plan,
+                self.settings.mpc.horizon,
+                rule.window_samples,
+            );
+        }
         self.samples += 1;
         self.u_prev = Some(u.clone());
         Ok(AdaptiveStep {
@@ -583,7 +588,7 @@ fn effective_mpc(
         _ => range.narrow(&settings.mpc)?,
     };
     if matches!(settings.backoff, BackoffRule::Earned(_)) {
-        // The controller narrows the band per node itself (`earned_forecast`).
+        // The controller narrows the band per node itself (`planned_comfort_c`).
         mpc.comfort_backoff_k = 0.0;
     }
     Ok(mpc)

@@ -316,9 +316,7 @@ impl LbmpcController {
             ctl,
         })
     }
-}
 
-impl LbmpcController {
     /// The same LBMPC narrowing its comfort band by `rule` (see
     /// [`AdaptiveController::with_backoff`]).
     pub fn with_backoff(mut self, rule: BackoffRule) -> Result<Self, ControllerError> {

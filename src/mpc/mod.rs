@@ -13,7 +13,7 @@ pub use instance::{
     InstanceError, InstanceInput, InstanceSolution, ModelKind, MpcInstance, MPC_INSTANCE_SCHEMA,
 };
 pub use problem::{MpcProblem, OutputLimit, J_PER_KWH};
-pub use settings::{MpcSettings, MAX_ELEMENTS_PER_SAMPLE};
+pub use settings::{narrow_band, MpcSettings, MAX_ELEMENTS_PER_SAMPLE};
 
 use crate::model::HvacModel;
 use crate::nlp::{self, SolveControl, SolveStats, SolveStatus, StartPoint, WarmStart};

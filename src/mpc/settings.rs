@@ -179,8 +179,14 @@ impl MpcSettings {
     }
 
     /// The band the MPC plans against for the true band `(lo, hi)` in °C.
-    pub fn planned_band(&self, (lo, hi): (f64, f64)) -> (f64, f64) {
-        let b = self.comfort_backoff_k.min(0.5 * (hi - lo)).max(0.0);
-        (lo + b, hi - b)
+    pub fn planned_band(&self, band_c: (f64, f64)) -> (f64, f64) {
+        narrow_band(band_c, self.comfort_backoff_k, self.comfort_backoff_k)
     }
+}
+
+/// The band `(lo, hi)` in °C narrowed by `b_lo_k` from below and `b_hi_k` from above,
+/// each back-off in [0, half the band] so the band never turns over.
+pub fn narrow_band((lo, hi): (f64, f64), b_lo_k: f64, b_hi_k: f64) -> (f64, f64) {
+    let half = 0.5 * (hi - lo).max(0.0);
+    (lo + b_lo_k.clamp(0.0, half), hi - b_hi_k.clamp(0.0, half))
 }
