@@ -8,6 +8,7 @@
 //! The technical reference is `docs/design.md` of the project; symbols and units follow it.
 
 pub mod adaptive;
+pub mod atomic_write;
 pub mod building;
 pub mod collocation;
 pub mod controller;

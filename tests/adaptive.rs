@@ -27,6 +27,8 @@ fn office5_plant(hour: f64, config: SimulatorConfig) -> (Building, Site, Simulat
 
 #[test]
 fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
+    // Also with missing readings in the saved window: serde_json writes NaN as `null`, and
+    // a state that could not be read back broke every restart after a sensor dropout.
     let (building, env, mut sim, t0) = office5_plant(
         6.0,
         SimulatorConfig {
@@ -61,7 +63,12 @@ fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
     for k in 0..samples {
         let view = forecast.view(k, horizon).unwrap();
         let f = view.learned_mpc_forecast();
-        let sample = bms_sample(&m, &view);
+        let mut sample = bms_sample(&m, &view);
+        // A sensor out while the saved window holds it (NaN is saved as null).
+        if (7..=11).contains(&k) {
+            sample.t_sh_c[2] = f64::NAN;
+            sample.t_zone_c[4] = f64::NAN;
+        }
         let out_a = a.step(&sample, &f).unwrap();
         if let Some(b) = b.as_mut() {
             let out_b = b.step(&sample, &f).unwrap();

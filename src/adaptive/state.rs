@@ -56,15 +56,13 @@ fn state_error(path: &Path) -> impl Fn(String) -> AdaptiveError + '_ {
 }
 
 impl AdaptiveController {
-    /// Writes the state as JSON (to a temporary file first, then renamed: a crash while
-    /// writing never leaves a half-written state).
+    /// Writes the state as JSON, replacing `path` atomically and durably
+    /// ([`crate::atomic_write`]): a crash while writing leaves the old state or the new one.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), AdaptiveError> {
         let path = path.as_ref();
         let err = state_error(path);
         let json = serde_json::to_string(&self.state()).map_err(|e| err(e.to_string()))?;
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, json).map_err(|e| err(e.to_string()))?;
-        std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))
+        crate::atomic_write::replace(path, json.as_bytes()).map_err(|e| err(e.to_string()))
     }
 
     /// Resumes from a file written by `save`.

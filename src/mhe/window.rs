@@ -6,7 +6,9 @@ use std::collections::VecDeque;
 /// One sample's data.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WindowNode {
-    /// Measured states y = [T_z (n), T_sc, T_sh (n)], NaN where missing.
+    /// Measured states y = [T_z (n), T_sc, T_sh (n)], NaN where missing (saved as `null`,
+    /// read back as NaN).
+    #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub y: Vec<f64>,
     /// Disturbances d = [T_amb, GHI, Q_occ (n)].
     pub d: Vec<f64>,
