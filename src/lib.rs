@@ -25,6 +25,7 @@ pub mod nlp;
 pub mod plant;
 pub mod provenance;
 pub mod schedule;
+pub mod service;
 pub mod site;
 pub mod transcription;
 pub mod weather;

@@ -1,0 +1,193 @@
+//! The adaptive controller as a service: JSON lines on stdin (one BMS sample every
+//! 5 minutes), JSON lines on stdout (one reply each: setpoints, their source, the solves,
+//! warnings), its whole state in `--state FILE` after every answer, so that it resumes after
+//! a crash or a `kill -9` without losing its model or answering a sample differently.
+//! The protocol and the crash rules are in docs/service.md.
+//!
+//! ```text
+//! cargo run --release --example serve -- --state controller.json < requests.jsonl
+//! ```
+//!
+//! Exit codes: 0 at the end of the input, 2 for a bad flag, building, weather or state
+//! file (corrupt, another version, another building; the file is kept), 1 if standard
+//! output fails.
+
+use std::io::{BufRead, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Parser;
+use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings, BackoffRule, EarnedBackoff};
+use lbmpc::building::Building;
+use lbmpc::excitation::ExcitationRange;
+use lbmpc::model::ZoneForm;
+use lbmpc::nlp::LinearSolver;
+use lbmpc::service::{Service, Start};
+use lbmpc::site::Site;
+use lbmpc::weather::Weather;
+
+#[derive(Parser, Debug)]
+#[command(about = "The adaptive controller as a JSON-lines service (docs/service.md)")]
+struct Args {
+    /// The state file: loaded at start when it exists, replaced after every answer.
+    /// Without it nothing survives the process.
+    #[arg(long, value_name = "FILE")]
+    state: Option<PathBuf>,
+    /// The building description (default: the built-in five-zone office).
+    #[arg(long, value_name = "FILE.json")]
+    building: Option<PathBuf>,
+    /// The weather (EPW) the forecasts are built from when a request brings none
+    /// (default: the embedded typical June, Miami).
+    #[arg(long, value_name = "FILE.epw")]
+    weather: Option<PathBuf>,
+    /// Seed of the random starting parameters and of the multisine's phases.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Identification samples (the multisine) before the MPC takes over; 1152 = 4 days.
+    #[arg(long, default_value_t = 1152, value_name = "N")]
+    identify_samples: usize,
+    /// The learned zone model.
+    #[arg(long, default_value_t = ZoneForm::OneNode)]
+    zone: ZoneForm,
+    /// The identification's excitation range.
+    #[arg(long, default_value_t = ExcitationRange::Wide)]
+    excitation: ExcitationRange,
+    /// The comfort back-off: a constant in K, or `earned` (from the plans' own errors).
+    #[arg(long, value_name = "K|earned", value_parser = parse_backoff)]
+    backoff: Option<Backoff>,
+    /// Ipopt's linear solver.
+    #[arg(long, default_value = "rust-ldl", value_name = "NAME")]
+    linear_solver: LinearSolver,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Backoff {
+    Constant(f64),
+    Earned,
+}
+
+fn parse_backoff(s: &str) -> Result<Backoff, String> {
+    if s == "earned" {
+        return Ok(Backoff::Earned);
+    }
+    match s.parse::<f64>() {
+        Ok(k) if k.is_finite() && k >= 0.0 => Ok(Backoff::Constant(k)),
+        _ => Err(format!(
+            "`{s}` is neither a back-off in K (finite, >= 0) nor `earned`"
+        )),
+    }
+}
+
+impl Args {
+    /// The settings of a fresh controller (a resumed one keeps its own).
+    fn settings(&self) -> AdaptiveSettings {
+        let mut s = AdaptiveSettings {
+            zone: self.zone,
+            ..AdaptiveSettings::default()
+        };
+        s.identification.samples = self.identify_samples;
+        s.identification.excitation =
+            lbmpc::adaptive::Excitation::Multisine(self.excitation.settings());
+        match self.backoff {
+            Some(Backoff::Constant(k)) => s.mpc.comfort_backoff_k = k,
+            Some(Backoff::Earned) => s.backoff = BackoffRule::Earned(EarnedBackoff::default()),
+            None => {}
+        }
+        s
+    }
+}
+
+fn main() -> ExitCode {
+    let args = match Args::try_parse() {
+        Ok(a) => a,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    args.linear_solver.set_default();
+    let building = match &args.building {
+        Some(path) => match Building::from_json_file(path) {
+            Ok(b) => b,
+            Err(e) => return refuse(e),
+        },
+        None => Building::office5(),
+    };
+    let weather = match &args.weather {
+        Some(path) => match Weather::from_epw(path) {
+            Ok(w) => w,
+            Err(e) => return refuse(e),
+        },
+        None => Weather::embedded_june_miami(),
+    };
+    let site = match Site::new(weather, building.clone()) {
+        Ok(s) => s,
+        Err(e) => return refuse(e),
+    };
+    let fresh = || AdaptiveController::new(&building, args.settings(), args.seed);
+    let mut service = match &args.state {
+        Some(path) => match Service::open(site, path, fresh) {
+            Ok((service, start)) => {
+                match start {
+                    Start::Fresh => eprintln!("serve: no {}: a fresh controller", path.display()),
+                    Start::Resumed {
+                        samples,
+                        last_t_s,
+                        removed_temp,
+                    } => eprintln!(
+                        "serve: resumed from {} after {samples} samples (last answered t_s = \
+                         {last_t_s:?}){}",
+                        path.display(),
+                        if removed_temp {
+                            "; removed the temporary file of an interrupted write"
+                        } else {
+                            ""
+                        }
+                    ),
+                }
+                service
+            }
+            Err(e) => return refuse(e),
+        },
+        None => match fresh()
+            .map_err(Into::into)
+            .and_then(|c| Service::new(site, c))
+        {
+            Ok(s) => s,
+            Err(e) => return refuse::<lbmpc::service::ServiceError>(e),
+        },
+    };
+    let stdin = std::io::stdin();
+    let mut input = stdin.lock();
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    let mut buf = Vec::new();
+    loop {
+        buf.clear();
+        match input.read_until(b'\n', &mut buf) {
+            Ok(0) => return ExitCode::SUCCESS,
+            Ok(_) => {}
+            Err(e) => {
+                eprintln!("serve: reading standard input: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+        // Not UTF-8 is malformed JSON like any other (the replacement characters fail it).
+        let line = String::from_utf8_lossy(&buf);
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let reply = service.handle_line(line);
+        if writeln!(out, "{reply}").and_then(|_| out.flush()).is_err() {
+            eprintln!("serve: standard output closed");
+            return ExitCode::FAILURE;
+        }
+    }
+}
+
+/// Refuses to start: the message (naming the file) on stderr, exit 2.
+fn refuse<E: std::fmt::Display>(e: E) -> ExitCode {
+    eprintln!("serve: {e}");
+    ExitCode::from(2)
+}
