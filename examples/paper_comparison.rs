@@ -45,7 +45,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use lbmpc::adaptive::{BackoffRule, EarnedBackoff, OfflineStart};
+use lbmpc::adaptive::{BackoffChoice, OfflineStart};
 use lbmpc::excitation::ExcitationRange;
 use lbmpc::experiment::{
     run_experiment, BuildingSource, Console, ControllerSetup, EventSink, ExperimentConfig,
@@ -99,8 +99,8 @@ struct Args {
     /// default 0.4), or `earned` (per horizon step and side, the 90 % quantile of its own
     /// plans' zone-prediction errors over the last day, 0.4 K until it knows enough;
     /// docs/design.md §10.4).
-    #[arg(long, value_name = "K|earned", value_parser = parse_backoff)]
-    lbmpc_backoff: Option<Backoff>,
+    #[arg(long, value_name = "K|earned")]
+    lbmpc_backoff: Option<BackoffChoice>,
     /// Only redraw the figures from the results already in --out (no simulation).
     #[arg(long)]
     plot_only: bool,
@@ -515,25 +515,6 @@ fn plot_only(out: &std::path::Path) -> ExitCode {
     }
 }
 
-/// `--lbmpc-backoff`: a constant in K, or the earned back-off.
-#[derive(Debug, Clone, Copy)]
-enum Backoff {
-    Constant(f64),
-    Earned,
-}
-
-fn parse_backoff(s: &str) -> Result<Backoff, String> {
-    if s == "earned" {
-        return Ok(Backoff::Earned);
-    }
-    match s.parse::<f64>() {
-        Ok(k) if k.is_finite() && k >= 0.0 => Ok(Backoff::Constant(k)),
-        _ => Err(format!(
-            "`{s}` is neither a back-off in K (finite, >= 0) nor `earned`"
-        )),
-    }
-}
-
 fn main() -> ExitCode {
     let args = Args::parse();
     args.linear_solver.set_default();
@@ -559,18 +540,11 @@ fn main() -> ExitCode {
         ..ExperimentHooks::default()
     };
     if let Some(b) = args.lbmpc_backoff {
-        let (settings, rule) = match b {
-            Backoff::Constant(k) => (
-                MpcSettings {
-                    comfort_backoff_k: k,
-                    ..LbmpcController::default_settings()
-                },
-                BackoffRule::Constant,
-            ),
-            Backoff::Earned => (
-                LbmpcController::default_settings(),
-                BackoffRule::Earned(EarnedBackoff::default()),
-            ),
+        let defaults = LbmpcController::default_settings();
+        let (rule, k) = b.rule_and_k(defaults.comfort_backoff_k);
+        let settings = MpcSettings {
+            comfort_backoff_k: k,
+            ..defaults
         };
         hooks.registry.register_using_handoff(
             "lbmpc",

@@ -17,7 +17,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
-use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings, BackoffRule, EarnedBackoff};
+use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings, BackoffChoice};
 use lbmpc::building::Building;
 use lbmpc::excitation::ExcitationRange;
 use lbmpc::model::ZoneForm;
@@ -53,29 +53,11 @@ struct Args {
     #[arg(long, default_value_t = ExcitationRange::Wide)]
     excitation: ExcitationRange,
     /// The comfort back-off: a constant in K, or `earned` (from the plans' own errors).
-    #[arg(long, value_name = "K|earned", value_parser = parse_backoff)]
-    backoff: Option<Backoff>,
+    #[arg(long, value_name = "K|earned")]
+    backoff: Option<BackoffChoice>,
     /// Ipopt's linear solver.
     #[arg(long, default_value = "rust-ldl", value_name = "NAME")]
     linear_solver: LinearSolver,
-}
-
-#[derive(Debug, Clone, Copy)]
-enum Backoff {
-    Constant(f64),
-    Earned,
-}
-
-fn parse_backoff(s: &str) -> Result<Backoff, String> {
-    if s == "earned" {
-        return Ok(Backoff::Earned);
-    }
-    match s.parse::<f64>() {
-        Ok(k) if k.is_finite() && k >= 0.0 => Ok(Backoff::Constant(k)),
-        _ => Err(format!(
-            "`{s}` is neither a back-off in K (finite, >= 0) nor `earned`"
-        )),
-    }
 }
 
 impl Args {
@@ -88,10 +70,8 @@ impl Args {
         s.identification.samples = self.identify_samples;
         s.identification.excitation =
             lbmpc::adaptive::Excitation::Multisine(self.excitation.settings());
-        match self.backoff {
-            Some(Backoff::Constant(k)) => s.mpc.comfort_backoff_k = k,
-            Some(Backoff::Earned) => s.backoff = BackoffRule::Earned(EarnedBackoff::default()),
-            None => {}
+        if let Some(b) = self.backoff {
+            (s.backoff, s.mpc.comfort_backoff_k) = b.rule_and_k(s.mpc.comfort_backoff_k);
         }
         s
     }

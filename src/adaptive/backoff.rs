@@ -47,6 +47,42 @@ impl Default for EarnedBackoff {
     }
 }
 
+/// A back-off as a command line names it: a constant in K, or `earned`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BackoffChoice {
+    /// The constant back-off, K.
+    Constant(f64),
+    /// The earned back-off with its default settings.
+    Earned,
+}
+
+impl std::str::FromStr for BackoffChoice {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "earned" {
+            return Ok(Self::Earned);
+        }
+        match s.parse::<f64>() {
+            Ok(k) if k.is_finite() && k >= 0.0 => Ok(Self::Constant(k)),
+            _ => Err(format!(
+                "`{s}` is neither a back-off in K (finite, >= 0) nor `earned`"
+            )),
+        }
+    }
+}
+
+impl BackoffChoice {
+    /// The rule, and the MPC's `comfort_backoff_k` to go with it: the constant's own, or
+    /// `default_k` (where the earned rule knows too few errors).
+    pub fn rule_and_k(self, default_k: f64) -> (BackoffRule, f64) {
+        match self {
+            Self::Constant(k) => (BackoffRule::Constant, k),
+            Self::Earned => (BackoffRule::Earned(EarnedBackoff::default()), default_k),
+        }
+    }
+}
+
 impl EarnedBackoff {
     /// Checks the ranges; names the field that is wrong.
     pub fn validate(&self) -> Result<(), String> {
@@ -172,6 +208,24 @@ fn quantile_sorted(v: &[f64], q: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_backoff_flag_is_a_constant_or_earned_and_nothing_else() {
+        assert_eq!("0.25".parse(), Ok(BackoffChoice::Constant(0.25)));
+        assert_eq!("earned".parse(), Ok(BackoffChoice::Earned));
+        for bad in ["-0.1", "inf", "NaN", "Earned", ""] {
+            let e = bad.parse::<BackoffChoice>().unwrap_err();
+            assert!(e.contains(&format!("`{bad}`")), "{e}");
+        }
+        assert_eq!(
+            BackoffChoice::Constant(0.3).rule_and_k(0.4),
+            (BackoffRule::Constant, 0.3)
+        );
+        assert_eq!(
+            BackoffChoice::Earned.rule_and_k(0.4),
+            (BackoffRule::Earned(EarnedBackoff::default()), 0.4)
+        );
+    }
 
     #[test]
     fn quantiles_interpolate_between_order_statistics() {

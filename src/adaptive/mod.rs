@@ -45,7 +45,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-pub use backoff::{BackoffRule, EarnedBackoff, PredictionErrors};
+pub use backoff::{BackoffChoice, BackoffRule, EarnedBackoff, PredictionErrors};
 pub use settings::{AdaptiveSettings, Excitation, Identification, IterationLimits};
 pub use state::{AdaptiveState, ADAPTIVE_STATE_SCHEMA};
 pub use trust_region::InputRange;
