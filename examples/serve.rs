@@ -20,6 +20,7 @@ use clap::Parser;
 use lbmpc::adaptive::{AdaptiveController, AdaptiveSettings, BackoffChoice};
 use lbmpc::building::Building;
 use lbmpc::excitation::ExcitationRange;
+use lbmpc::mhe::MheDefences;
 use lbmpc::model::ZoneForm;
 use lbmpc::nlp::LinearSolver;
 use lbmpc::service::{Service, Start};
@@ -55,6 +56,12 @@ struct Args {
     /// The comfort back-off: a constant in K, or `earned` (from the plans' own errors).
     #[arg(long, value_name = "K|earned")]
     backoff: Option<BackoffChoice>,
+    /// The estimator's defences against bad data (docs/design.md §7): recommended (the
+    /// default here: a service meets stuck, spiking and missing sensors, and over 30 June
+    /// days they halved LBMPC's discomfort even without faults; docs/results.md), off (the
+    /// MHE as the paper writes it) or all.
+    #[arg(long, default_value = "recommended", value_parser = ["off", "recommended", "all"])]
+    mhe_defences: String,
     /// Ipopt's linear solver.
     #[arg(long, default_value = "rust-ldl", value_name = "NAME")]
     linear_solver: LinearSolver,
@@ -68,6 +75,11 @@ impl Args {
             ..AdaptiveSettings::default()
         };
         s.identification.samples = self.identify_samples;
+        s.mhe.defences = match self.mhe_defences.as_str() {
+            "off" => MheDefences::off(),
+            "all" => MheDefences::all(),
+            _ => MheDefences::recommended(),
+        };
         s.identification.excitation =
             lbmpc::adaptive::Excitation::Multisine(self.excitation.settings());
         if let Some(b) = self.backoff {
