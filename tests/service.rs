@@ -213,6 +213,14 @@ fn every_bad_request_gets_its_error_and_the_service_answers_the_next_good_one() 
         s.handle(&req).unwrap_err().0,
         lbmpc::service::ErrorKind::BadTime
     );
+    // A time so large that the next sample's would round to it.
+    let mut r = request(k);
+    r["t_s"] = json!(1e300);
+    assert_error(
+        &s.handle_line(&r.to_string()),
+        "bad_time",
+        &["1e300", "±1e12 s"],
+    );
 
     // A gap is answered, with a warning; then the next sample as usual.
     k += 2;

@@ -48,6 +48,9 @@ pub enum ServiceError {
     Adaptive(#[from] AdaptiveError),
 }
 
+/// Largest |t_s| a request may carry, s.
+pub const MAX_ABS_T_S: f64 = 1e12;
+
 /// Readings outside these ranges are treated as missing, with a warning (a sensor reading
 /// 412 °C is broken, and the estimator would fit it).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -212,10 +215,16 @@ impl Service {
     /// error reply's kind and message.
     pub fn handle(&mut self, request: &Request) -> Result<String, (ErrorKind, String)> {
         let n = self.site.n_zones();
-        if !request.t_s.is_finite() {
+        // Beyond ±1e12 s (31 700 years) f64 loses the sub-second resolution that tells a
+        // retry from the next sample.
+        if !(request.t_s.is_finite() && request.t_s.abs() <= MAX_ABS_T_S) {
             return Err((
                 ErrorKind::BadTime,
-                format!("t_s = {} is not finite", request.t_s),
+                format!(
+                    "t_s = {:?} is not a time within ±{MAX_ABS_T_S:e} s (seconds since 1 January \
+                     of the weather's year)",
+                    request.t_s // Debug: 1e300 rather than 301 digits
+                ),
             ));
         }
         for (what, got) in [

@@ -87,7 +87,7 @@ pub enum ErrorKind {
     WrongZoneCount,
     /// Earlier than the last answered sample.
     TimeBackwards,
-    /// A time that is not finite.
+    /// A time that is not finite or beyond ±1e12 s.
     BadTime,
     /// Fewer forecast nodes than the MPC's horizon + 1.
     ForecastTooShort,
