@@ -9,7 +9,7 @@ use lbmpc::adaptive::{
 };
 use lbmpc::building::Building;
 use lbmpc::experiment::bms_sample;
-use lbmpc::mhe::MheSettings;
+use lbmpc::mhe::{MheDefences, MheSettings};
 use lbmpc::mpc::{InputSource, MpcSettings};
 use lbmpc::plant::{Simulator, SimulatorConfig};
 use lbmpc::site::{Forecast, Site};
@@ -40,6 +40,8 @@ fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
     let settings = AdaptiveSettings {
         mhe: MheSettings {
             horizon: 6,
+            // With the defences, whose stuck-sensor screen keeps the last raw readings.
+            defences: MheDefences::recommended(),
             ..MheSettings::default()
         },
         mpc: MpcSettings {

@@ -416,9 +416,22 @@ fn drive(out: &Path, flags: &[&str]) -> String {
 fn setpoints_of_a_run_killed_eight_times_equal_the_uninterrupted_runs_bit_for_bit() {
     let dir = temp_dir("service-crash");
     // Three hours from midnight: 18 samples of identification, 18 of MPC.
+    // With the driver's sensor and valve faults: missing readings in the saved state.
     let (a, b) = (dir.join("uninterrupted"), dir.join("killed"));
-    drive(&a, &["--hours", "3"]);
-    let summary = drive(&b, &["--hours", "3", "--kills", "8", "--kill-seed", "5"]);
+    drive(&a, &["--hours", "3", "--faults", "moderate"]);
+    let summary = drive(
+        &b,
+        &[
+            "--hours",
+            "3",
+            "--faults",
+            "moderate",
+            "--kills",
+            "8",
+            "--kill-seed",
+            "5",
+        ],
+    );
     assert!(summary.contains("8 kills"), "{summary}");
     let kills = std::fs::read_to_string(b.join("kills.csv")).unwrap();
     let rows: Vec<&str> = kills.lines().skip(1).collect();

@@ -230,7 +230,9 @@ pub struct DefenceState {
     pub consecutive_failures: usize,
     /// Whether any solve has been accepted (the gate waits for it).
     pub any_accepted: bool,
-    /// Per measured state: the last raw value (NaN if none).
+    /// Per measured state: the last raw value (NaN if none; saved as `null`, read back as
+    /// NaN).
+    #[serde(deserialize_with = "crate::nan_as_null::vec")]
     pub last_raw: Vec<f64>,
     /// Per measured state: samples the value has repeated.
     pub repeats: Vec<usize>,
