@@ -89,7 +89,30 @@ impl Args {
     }
 }
 
+/// glibc keeps freed memory at the top of its heap: over a month of samples the resident
+/// set climbed 118.6 → 131.7 MiB in steps while nothing leaked (valgrind: 0 bytes lost),
+/// and with these two thresholds it held at 102-104 MiB over the same first week with
+/// identical setpoints (docs/results.md, "The service"). Trim at every free, and give
+/// blocks over 64 KiB their own mapping so that freeing them returns them.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn return_freed_memory() {
+    const M_TRIM_THRESHOLD: i32 = -1;
+    const M_MMAP_THRESHOLD: i32 = -3;
+    extern "C" {
+        fn mallopt(param: i32, value: i32) -> i32;
+    }
+    // SAFETY: mallopt only sets allocator parameters; called before any thread starts.
+    unsafe {
+        mallopt(M_TRIM_THRESHOLD, 0);
+        mallopt(M_MMAP_THRESHOLD, 64 * 1024);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn return_freed_memory() {}
+
 fn main() -> ExitCode {
+    return_freed_memory();
     let args = match Args::try_parse() {
         Ok(a) => a,
         Err(e) => {
