@@ -142,10 +142,12 @@ fn run(args: &Args, inst: &MpcInstance) -> Result<(), Box<dyn std::error::Error>
             let l = &stats.ldl;
             let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
             println!(
-                "linear solver rust-ldl (last solve): {} analyses, {} factorisations ({} \
+                "linear solver rust-ldl (last solve): {} analyses ({} kept from an earlier \
+                 solve), {} factorisations ({} \
                  singular), {} solves (+{} refinement steps), {:.0} regularised pivots per \
                  factorisation of n = {}, factor nnz {}",
                 l.analyses,
+                l.reused_analyses,
                 l.factorizations,
                 l.singular,
                 l.solves,

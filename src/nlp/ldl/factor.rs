@@ -15,6 +15,8 @@
 //! against the matrix as given, and a factorisation whose perturbation changes the
 //! solution materially is reported singular (see [`SparseLdl::factorize`]).
 
+use std::sync::Arc;
+
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -210,10 +212,8 @@ pub struct SolveInfo {
 pub struct SparseLdl {
     n: usize,
     settings: LdlSettings,
-    /// For each triplet, its position in the lower-triangle CSC arrays.
-    slot: Vec<u32>,
-    col_ptr: Vec<u32>,
-    row_idx: Vec<u32>,
+    /// The pattern's analysis, shared by every factorisation of that pattern.
+    pattern: Arc<Pattern>,
     /// The matrix as given, summed into the CSC pattern (lower triangle).
     values: Vec<f64>,
     /// The equilibrated matrix S A S that is factorised, and S.
@@ -221,7 +221,6 @@ pub struct SparseLdl {
     scale: Vec<f64>,
     /// ‖A_i‖∞ of each row of the matrix as given, for the backward error's normwise term.
     row_max: Vec<f64>,
-    symbolic: SymbolicCholesky<u32>,
     l_values: Vec<f64>,
     factor_mem: MemBuffer,
     solve_mem: MemBuffer,
@@ -235,26 +234,56 @@ pub struct SparseLdl {
     factorization: Option<Factorization>,
 }
 
+/// The analysis of a triplet pattern: its lower-triangle CSC structure, where each
+/// triplet goes in it, the AMD ordering and faer's symbolic factorisation. It depends on
+/// the pattern alone, so one analysis serves every [`SparseLdl`] built
+/// [`with_pattern`](SparseLdl::with_pattern) from it (Ipopt analyses the same KKT
+/// pattern at the start of every solve; the MA27 glue keeps the last few).
+pub struct Pattern {
+    n: usize,
+    kernel: Kernel,
+    /// The triplets as given, to recognise the same pattern again.
+    rows: Vec<u32>,
+    cols: Vec<u32>,
+    /// For each triplet, its position in the lower-triangle CSC arrays.
+    slot: Vec<u32>,
+    col_ptr: Vec<u32>,
+    row_idx: Vec<u32>,
+    symbolic: SymbolicCholesky<u32>,
+}
+
+impl std::fmt::Debug for Pattern {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Pattern")
+            .field("n", &self.n)
+            .field("entries", &self.slot.len())
+            .field("pattern_nnz", &self.row_idx.len())
+            .field("factor_nnz", &self.symbolic.len_val())
+            .field("kernel", &self.kernel)
+            .finish_non_exhaustive()
+    }
+}
+
 impl std::fmt::Debug for SparseLdl {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("SparseLdl")
             .field("n", &self.n)
-            .field("entries", &self.slot.len())
-            .field("pattern_nnz", &self.row_idx.len())
+            .field("entries", &self.pattern.slot.len())
+            .field("pattern_nnz", &self.pattern.row_idx.len())
             .field("factor_nnz", &self.l_values.len())
             .field("factorization", &self.factorization)
             .finish_non_exhaustive()
     }
 }
 
-impl SparseLdl {
+impl Pattern {
     /// Symbolic analysis of the n × n pattern `(rows[k], cols[k])` (0-based): the AMD
-    /// ordering, the elimination tree and the factor's structure, and every buffer.
+    /// ordering, the elimination tree and the factor's structure, for faer's `kernel`.
     pub fn analyse(
         n: usize,
         rows: &[usize],
         cols: &[usize],
-        settings: LdlSettings,
+        kernel: Kernel,
     ) -> Result<Self, AnalyseError> {
         if n == 0 {
             return Err(AnalyseError::Empty);
@@ -311,7 +340,7 @@ impl SparseLdl {
 
         let pattern = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
         let params = CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: match settings.kernel {
+            supernodal_flop_ratio_threshold: match kernel {
                 Kernel::Auto => SupernodalThreshold::AUTO,
                 Kernel::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
                 Kernel::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
@@ -321,23 +350,79 @@ impl SparseLdl {
         let symbolic =
             factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Amd, params)
                 .map_err(|e| AnalyseError::Symbolic(format!("{e:?}")))?;
+        Ok(Self {
+            n,
+            kernel,
+            // Checked above: every index is below n, which fits in u32.
+            rows: rows.iter().map(|&r| r as u32).collect(),
+            cols: cols.iter().map(|&c| c as u32).collect(),
+            slot,
+            col_ptr,
+            row_idx,
+            symbolic,
+        })
+    }
+
+    /// Whether this is the analysis of the n × n pattern `(rows, cols)` for `kernel`:
+    /// the same triplets in the same order.
+    pub fn is_for(&self, n: usize, rows: &[usize], cols: &[usize], kernel: Kernel) -> bool {
+        self.n == n
+            && self.kernel == kernel
+            && self.rows.len() == rows.len()
+            && self.cols.len() == cols.len()
+            && self.rows.iter().zip(rows).all(|(&a, &b)| a as usize == b)
+            && self.cols.iter().zip(cols).all(|(&a, &b)| a as usize == b)
+    }
+
+    /// Dimension n.
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
+    /// Number of triplets.
+    pub fn entries(&self) -> usize {
+        self.slot.len()
+    }
+
+    /// Stored entries of the factor L (and D).
+    pub fn factor_nnz(&self) -> usize {
+        self.symbolic.len_val()
+    }
+}
+
+impl SparseLdl {
+    /// Symbolic analysis of the n × n pattern `(rows[k], cols[k])` (0-based), see
+    /// [`Pattern::analyse`], and every buffer.
+    pub fn analyse(
+        n: usize,
+        rows: &[usize],
+        cols: &[usize],
+        settings: LdlSettings,
+    ) -> Result<Self, AnalyseError> {
+        let pattern = Pattern::analyse(n, rows, cols, settings.kernel)?;
+        Ok(Self::with_pattern(Arc::new(pattern), settings))
+    }
+
+    /// A factorisation of matrices in an analysed pattern, with buffers of its own. The
+    /// pattern's kernel replaces `settings.kernel`.
+    pub fn with_pattern(pattern: Arc<Pattern>, settings: LdlSettings) -> Self {
+        let symbolic = &pattern.symbolic;
         let factor_mem = MemBuffer::new(
             symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
         );
         let solve_mem = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
-        let nnz = row_idx.len();
-        Ok(Self {
+        let (n, nnz) = (pattern.n, pattern.row_idx.len());
+        Self {
             n,
-            settings,
-            slot,
-            col_ptr,
-            row_idx,
+            settings: LdlSettings {
+                kernel: pattern.kernel,
+                ..settings
+            },
             values: vec![0.0; nnz],
             scaled: vec![0.0; nnz],
             scale: vec![1.0; n],
             row_max: vec![0.0; n],
             l_values: vec![0.0; symbolic.len_val()],
-            symbolic,
             factor_mem,
             solve_mem,
             b: vec![0.0; n],
@@ -346,7 +431,13 @@ impl SparseLdl {
             prev: vec![0.0; n],
             x: vec![0.0; n],
             factorization: None,
-        })
+            pattern,
+        }
+    }
+
+    /// The analysis this factorisation works in.
+    pub fn pattern(&self) -> &Arc<Pattern> {
+        &self.pattern
     }
 
     /// Dimension n.
@@ -356,7 +447,7 @@ impl SparseLdl {
 
     /// Number of triplets the pattern was given with (the length `factorize` expects).
     pub fn entries(&self) -> usize {
-        self.slot.len()
+        self.pattern.slot.len()
     }
 
     /// Stored entries of the factor L (and D).
@@ -366,7 +457,10 @@ impl SparseLdl {
 
     /// Whether faer chose (or was told to use) the supernodal kernel.
     pub fn is_supernodal(&self) -> bool {
-        matches!(self.symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_))
+        matches!(
+            self.pattern.symbolic.raw(),
+            SymbolicCholeskyRaw::Supernodal(_)
+        )
     }
 
     /// The settings in force.
@@ -400,10 +494,10 @@ impl SparseLdl {
     /// test costs one refined solve per factorisation.
     pub fn factorize(&mut self, values: &[f64]) -> Result<Factorization, FactorError> {
         self.factorization = None;
-        if values.len() != self.slot.len() {
+        if values.len() != self.pattern.slot.len() {
             return Err(FactorError::Length {
                 what: "values",
-                expected: self.slot.len(),
+                expected: self.pattern.slot.len(),
                 found: values.len(),
             });
         }
@@ -411,7 +505,7 @@ impl SparseLdl {
             return Err(FactorError::NonFinite { entry, value });
         }
         self.values.fill(0.0);
-        for (&s, &v) in self.slot.iter().zip(values) {
+        for (&s, &v) in self.pattern.slot.iter().zip(values) {
             self.values[s as usize] += v;
         }
         self.equilibrate();
@@ -423,9 +517,9 @@ impl SparseLdl {
                 SymbolicSparseColMatRef::new_unchecked(
                     self.n,
                     self.n,
-                    &self.col_ptr,
+                    &self.pattern.col_ptr,
                     None,
-                    &self.row_idx,
+                    &self.pattern.row_idx,
                 )
             };
             let a = SparseColMatRef::new(pattern, &self.scaled);
@@ -435,7 +529,7 @@ impl SparseLdl {
                 dynamic_regularization_epsilon: eps,
             };
             let stack = MemStack::new(&mut self.factor_mem);
-            if let Err(e) = self.symbolic.factorize_numeric_ldlt(
+            if let Err(e) = self.pattern.symbolic.factorize_numeric_ldlt(
                 &mut self.l_values,
                 a,
                 Side::Lower,
@@ -495,7 +589,7 @@ impl SparseLdl {
 
     /// Calls `f(k, d_k)` for every pivot, in elimination order.
     fn for_each_pivot(&self, mut f: impl FnMut(usize, f64)) {
-        match self.symbolic.raw() {
+        match self.pattern.symbolic.raw() {
             SymbolicCholeskyRaw::Simplicial(s) => {
                 // faer's simplicial LDLᵀ keeps d_j as the first entry of column j.
                 for (j, &start) in s.col_ptr()[..self.n].iter().enumerate() {
@@ -556,7 +650,7 @@ impl SparseLdl {
         for (x, s) in x.iter_mut().zip(&self.scale) {
             *x *= s;
         }
-        let l = LdltRef::new(&self.symbolic, &self.l_values);
+        let l = LdltRef::new(&self.pattern.symbolic, &self.l_values);
         let stack = MemStack::new(&mut self.solve_mem);
         l.solve_in_place_with_conj(
             Conj::No,
@@ -576,16 +670,14 @@ impl SparseLdl {
     /// would swamp, but after scaling the pair is O(1). A congruence keeps the inertia,
     /// and the componentwise backward error does not see the scaling.
     fn equilibrate(&mut self) {
+        let p = Arc::clone(&self.pattern);
         self.scale.fill(1.0);
         self.scaled.copy_from_slice(&self.values);
         for pass in 0..EQUILIBRATION_PASSES {
             self.t.fill(0.0);
             for j in 0..self.n {
-                let (start, end) = (self.col_ptr[j] as usize, self.col_ptr[j + 1] as usize);
-                for (&i, &v) in self.row_idx[start..end]
-                    .iter()
-                    .zip(&self.scaled[start..end])
-                {
+                let (start, end) = (p.col_ptr[j] as usize, p.col_ptr[j + 1] as usize);
+                for (&i, &v) in p.row_idx[start..end].iter().zip(&self.scaled[start..end]) {
                     let (i, v) = (i as usize, v.abs());
                     self.t[i] = self.t[i].max(v);
                     self.t[j] = self.t[j].max(v);
@@ -610,8 +702,8 @@ impl SparseLdl {
                 *s *= r;
             }
             for j in 0..self.n {
-                let (start, end) = (self.col_ptr[j] as usize, self.col_ptr[j + 1] as usize);
-                for (&i, v) in self.row_idx[start..end]
+                let (start, end) = (p.col_ptr[j] as usize, p.col_ptr[j + 1] as usize);
+                for (&i, v) in p.row_idx[start..end]
                     .iter()
                     .zip(&mut self.scaled[start..end])
                 {
@@ -643,8 +735,8 @@ impl SparseLdl {
     fn backward_error(&mut self, x: &[f64]) -> f64 {
         residual(
             Matrix {
-                col_ptr: &self.col_ptr,
-                row_idx: &self.row_idx,
+                col_ptr: &self.pattern.col_ptr,
+                row_idx: &self.pattern.row_idx,
                 values: &self.values,
                 row_max: &self.row_max,
             },

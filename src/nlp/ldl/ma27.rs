@@ -38,7 +38,9 @@ use std::time::{Duration, Instant};
 
 use ipopt_sys as ffi;
 
-use super::{FactorError, LdlSettings, SparseLdl};
+use std::sync::Arc;
+
+use super::{FactorError, LdlSettings, Pattern, SparseLdl};
 
 /// INFO(1) values.
 const OK: c_int = 0;
@@ -71,6 +73,9 @@ const ACCURATE_REFINEMENT_TOLERANCE: f64 = f64::EPSILON;
 pub struct LdlStats {
     /// Symbolic analyses (`ma27ad` calls: one per matrix structure).
     pub analyses: usize,
+    /// Of those, the ones answered from the analyses kept from earlier calls (the same
+    /// pattern, e.g. the same NLP solved again: see [`CACHED_PATTERNS`]).
+    pub reused_analyses: usize,
     /// Factorisations attempted (`ma27bd` calls).
     pub factorizations: usize,
     /// Factorisations reported singular to Ipopt (non-finite entries included).
@@ -102,6 +107,7 @@ pub struct LdlStats {
 impl LdlStats {
     const ZERO: Self = Self {
         analyses: 0,
+        reused_analyses: 0,
         factorizations: 0,
         singular: 0,
         regularized_pivots: 0,
@@ -137,6 +143,39 @@ struct Registry {
     stats: LdlStats,
     /// The first internal failure (panic, lost state) since the session began.
     failure: Option<String>,
+}
+
+/// Analyses kept across `ma27ad` calls and sessions, the most recent last. Ipopt
+/// analyses the KKT pattern afresh at the start of every solve, and a controller solves
+/// the same NLP every sample: the MPC's pattern, its restoration phase's, the estimator's.
+/// The analysis (sorting the triplets, AMD, the elimination tree) is about a tenth of a
+/// warm LBMPC solve. Bounded, so memory does not grow with the number of solves.
+pub const CACHED_PATTERNS: usize = 4;
+
+static PATTERNS: Mutex<Vec<Arc<Pattern>>> = Mutex::new(Vec::new());
+
+/// The analysis of the pattern, from [`PATTERNS`] if it holds it (and whether it did).
+fn cached_pattern(
+    dim: usize,
+    rows: &[usize],
+    cols: &[usize],
+    settings: &LdlSettings,
+) -> Result<(Arc<Pattern>, bool), super::AnalyseError> {
+    let mut kept = PATTERNS.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(k) = kept
+        .iter()
+        .position(|p| p.is_for(dim, rows, cols, settings.kernel))
+    {
+        let p = kept.remove(k);
+        kept.push(Arc::clone(&p));
+        return Ok((p, true));
+    }
+    let p = Arc::new(Pattern::analyse(dim, rows, cols, settings.kernel)?);
+    if kept.len() >= CACHED_PATTERNS {
+        kept.remove(0);
+    }
+    kept.push(Arc::clone(&p));
+    Ok((p, false))
 }
 
 static REGISTRY: Mutex<Registry> = Mutex::new(Registry {
@@ -333,8 +372,9 @@ unsafe fn analyse(
         rows.push(i as usize - 1);
         cols.push(j as usize - 1);
     }
-    let ldl = match SparseLdl::analyse(dim, &rows, &cols, LdlSettings::default()) {
-        Ok(l) => l,
+    let settings = LdlSettings::default();
+    let (ldl, reused) = match cached_pattern(dim, &rows, &cols, &settings) {
+        Ok((p, reused)) => (SparseLdl::with_pattern(p, settings), reused),
         Err(e) => {
             registry().fail(format!("ma27ad: {e}"));
             return unsafe { set_info(info, INTERNAL) };
@@ -352,6 +392,7 @@ unsafe fn analyse(
             ldl,
         });
         r.stats.analyses += 1;
+        r.stats.reused_analyses += usize::from(reused);
         r.stats.max_dim = r.stats.max_dim.max(dim);
         r.stats.max_factor_nnz = r.stats.max_factor_nnz.max(factor_nnz);
     }

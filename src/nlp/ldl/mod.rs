@@ -10,5 +10,6 @@ pub mod factor;
 pub mod ma27;
 
 pub use factor::{
-    AnalyseError, FactorError, Factorization, Inertia, Kernel, LdlSettings, SolveInfo, SparseLdl,
+    AnalyseError, FactorError, Factorization, Inertia, Kernel, LdlSettings, Pattern, SolveInfo,
+    SparseLdl,
 };
