@@ -180,11 +180,18 @@ impl LinearSolver {
     /// factorisation that it must report singular before Ipopt adds its regularisation
     /// δ_c; `perturb_always_cd yes` adds δ_c (1e-8·μ^¼, vanishing with μ) from the start.
     /// On the EXMPC instances this halved the factorisations of warm solves, at the same
-    /// optimum (docs/benchmarks.md).
-    pub fn companion_options(self) -> &'static [(&'static str, &'static str)] {
+    /// optimum. It also refines every solve against the unperturbed matrix to a few ulps
+    /// itself, so Ipopt's own compulsory refinement step (`min_refinement_steps` 1, a
+    /// second solve per iteration that MUMPS needs) is dropped: `min_refinement_steps 0`
+    /// keeps Ipopt's residual test (it still refines above `residual_ratio_max`) and
+    /// halved the solves at the same iterations (docs/benchmarks.md).
+    pub fn companion_options(self) -> Vec<(&'static str, OptionValue)> {
         match self {
-            LinearSolver::RustLdl => &[("perturb_always_cd", "yes")],
-            _ => &[],
+            LinearSolver::RustLdl => vec![
+                ("perturb_always_cd", "yes".into()),
+                ("min_refinement_steps", OptionValue::Int(0)),
+            ],
+            _ => Vec::new(),
         }
     }
 

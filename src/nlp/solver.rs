@@ -200,7 +200,7 @@ fn apply_options(
         }
         for (name, value) in ls.companion_options() {
             if options.get(name).is_none() {
-                apply_option(handle, name, &(*value).into())?;
+                apply_option(handle, name, &value)?;
             }
         }
     }
