@@ -15,7 +15,9 @@ use lbmpc::experiment::{
 };
 use lbmpc::identification::reference_params;
 use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
-use lbmpc::mpc::{EconomicMpc, InputSource, ModelKind, MpcInput, MpcInstance, MpcSettings};
+use lbmpc::mpc::{
+    EconomicMpc, InputSource, ModelKind, MpcInput, MpcInstance, MpcSettings, NodeStates,
+};
 use lbmpc::nlp::{DerivativeTestOrder, Nlp, StartPoint};
 use lbmpc::transcription::Src;
 
@@ -160,12 +162,19 @@ fn lbmpc_with_reference_parameters_beats_the_rbc_over_a_day_and_its_instance_che
 
     // The learned model's T_sc and T_sh,i limits are bounds on those states, and
     // T_sc ≤ T_sh,i is left to the bounded form's construction: per node only the
-    // collocation (4·5), continuity (5), discrete (6), comfort (2·5) and T_mix rows remain,
-    // and a solve from the cold guess still meets every one of those limits.
+    // collocation (4·5), discrete (6), comfort (2·5) and T_mix rows remain (the nodes are
+    // merged into the last collocation points with this crate's LDLᵀ: no continuity rows;
+    // 5 more per node with separate nodes), and a solve from the cold guess still meets
+    // every one of those limits.
     let mut mpc = inst.build_mpc().unwrap();
     mpc.load_with_cold_guess(&inst.mpc_input()).unwrap();
+    let continuity = if inst.settings.node_states == NodeStates::Merged {
+        0
+    } else {
+        5
+    };
     let nlp = &mut mpc.problem_mut().nlp;
-    assert_eq!(nlp.n_rows(), 48 * (20 + 5 + 6 + 10 + 1));
+    assert_eq!(nlp.n_rows(), 48 * (20 + continuity + 6 + 10 + 1));
     let sol = lbmpc::nlp::solve(
         nlp,
         &inst.settings.ipopt,

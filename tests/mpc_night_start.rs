@@ -47,3 +47,33 @@ fn the_first_horizon_to_reach_the_supply_limit_solves_from_cold() {
     let first = step.plan[0][0];
     assert!(first > 24.0, "first planned T_cs {first}");
 }
+
+#[test]
+fn a_warm_start_of_the_other_node_form_is_dropped_on_restore() {
+    use lbmpc::mpc::NodeStates;
+    // The instance was dumped before node forms existed: its settings read as separate
+    // nodes, the layout of its warm start.
+    let inst = night_instance();
+    assert_eq!(inst.settings.node_states, NodeStates::Separate);
+    let mut separate = inst.build_mpc().unwrap();
+    let first = separate.step(&inst.mpc_input()).unwrap();
+    assert!(first.status.is_success(), "{:?}", first.status);
+    let snapshot = separate.snapshot();
+    assert!(snapshot.warm.is_some());
+
+    // The same snapshot restored into the separate form is used; into the merged form,
+    // whose NLP has fewer variables and rows, it is dropped and the solve starts cold.
+    let mut again = inst.build_mpc().unwrap();
+    again.restore(snapshot.clone());
+    assert!(again.step(&inst.mpc_input()).unwrap().warm);
+    let mut merged_inst = inst.clone();
+    merged_inst.settings.node_states = NodeStates::Merged;
+    let mut merged = merged_inst.build_mpc().unwrap();
+    merged.restore(snapshot);
+    let step = merged.step(&inst.mpc_input()).unwrap();
+    assert!(
+        !step.warm,
+        "a warm start of the other layout must not be used"
+    );
+    assert!(step.status.is_success(), "{:?}", step.status);
+}

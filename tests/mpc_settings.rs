@@ -113,15 +113,19 @@ fn a_shape_change_is_an_error_and_a_bounds_change_is_not() {
         .unwrap_err();
     match &e {
         MpcError::ShapeChange { built, asked } => {
-            assert_eq!(*built, (6, 4, 1));
-            assert_eq!(*asked, (12, 4, 1));
+            // The node form resolves to merged with the process's default linear solver.
+            assert_eq!(*built, (6, 4, 1, true));
+            assert_eq!(*asked, (12, 4, 1, true));
         }
         other => panic!("expected a shape change, got {other}"),
     }
     assert_eq!(
         mpc.settings(),
-        &settings,
-        "a refused change leaves the settings"
+        &MpcSettings {
+            node_states: settings.node_states.resolve(&settings.ipopt),
+            ..settings.clone()
+        },
+        "a refused change leaves the settings (the node form as resolved at build)"
     );
     let e = mpc
         .set_settings(MpcSettings {
@@ -136,5 +140,12 @@ fn a_shape_change_is_an_error_and_a_bounds_change_is_not() {
         ..settings
     };
     mpc.set_settings(narrowed.clone()).unwrap();
-    assert_eq!(mpc.settings(), &narrowed);
+    assert_eq!(mpc.settings().t_cs_bounds_c, (12.0, 20.0));
+    assert_eq!(
+        mpc.settings(),
+        &MpcSettings {
+            node_states: narrowed.node_states.resolve(&narrowed.ipopt),
+            ..narrowed
+        }
+    );
 }

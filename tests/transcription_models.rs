@@ -23,6 +23,7 @@ fn spec(intervals: usize, degree: usize, free: Freedom, noise: bool) -> OcpSpec 
         inputs: Freedom::Fixed,
         parameters: free,
         process_noise: noise,
+        merged_nodes: false,
     }
 }
 
@@ -410,10 +411,14 @@ fn plant_nlp_passes_derivative_checks() {
 
 #[test]
 fn office5_mpc_transcription_sizes_follow_the_layout() {
-    use lbmpc::mpc::{MpcProblem, MpcSettings};
+    use lbmpc::mpc::{MpcProblem, MpcSettings, NodeStates};
     let (n, n_h, d) = (5, 48, 4);
     let model = office5_learned(MapForm::Bounded, SupplyHold::FirstOrder);
-    let p = MpcProblem::new(&model, &MpcSettings::default()).unwrap();
+    let separate = MpcSettings {
+        node_states: NodeStates::Separate,
+        ..MpcSettings::default()
+    };
+    let p = MpcProblem::new(&model, &separate).unwrap();
     let (rows, cols, jnnz) = p.nlp.jacobian_shape();
     let (_, hnnz) = p.nlp.hessian_shape();
     println!("learned MPC N={n_h} d={d}: {cols} variables, {rows} rows, {jnnz} Jacobian nnz, {hnnz} Hessian nnz");
@@ -431,18 +436,32 @@ fn office5_mpc_transcription_sizes_follow_the_layout() {
     );
     // The zone-aware form has no such guarantee: T_sc ≤ T_sh,i stays, n rows per node.
     let zone_aware = office5_learned(MapForm::ZoneAware, SupplyHold::FirstOrder);
-    let q = MpcProblem::new(&zone_aware, &MpcSettings::default()).unwrap();
+    let q = MpcProblem::new(&zone_aware, &separate).unwrap();
     assert_eq!(q.nlp.jacobian_shape().0, rows + n_h * n);
+    // Merged nodes: the zones' node states are the last collocation points (n per node
+    // fewer variables) and the continuity rows go (n per node).
+    let merged = MpcSettings {
+        node_states: NodeStates::Merged,
+        ..MpcSettings::default()
+    };
+    let m = MpcProblem::new(&model, &merged).unwrap();
+    assert_eq!(
+        m.nlp.jacobian_shape(),
+        (rows - n_h * n, cols - n_h * n, m.nlp.jacobian_shape().2)
+    );
     assert!(
         jnnz < rows * 8,
         "the Jacobian is sparse: {jnnz} nonzeros for {rows} rows"
     );
     let plant = PlantModel::new(PlantParams::from_building(&Building::office5()).unwrap());
-    let p = MpcProblem::new(&plant, &MpcSettings::default()).unwrap();
+    let p = MpcProblem::new(&plant, &separate).unwrap();
     let (rows, cols, jnnz) = p.nlp.jacobian_shape();
     println!("plant MPC N={n_h} d={d}: {cols} variables, {rows} rows, {jnnz} Jacobian nnz");
     let nx = 4 * n + 2;
     assert_eq!(cols, n_h * nx + n_h * d * nx + n_h * (n + 1) + n_h * 2 * n);
     // The plant's T_sc and T_sh are functions of its state: every limit is a row.
     assert_eq!(rows, n_h * d * nx + n_h * nx + n_h * (4 * n + 2));
+    let m = MpcProblem::new(&plant, &merged).unwrap();
+    let (m_rows, m_cols, _) = m.nlp.jacobian_shape();
+    assert_eq!((m_rows, m_cols), (rows - n_h * nx, cols - n_h * nx));
 }

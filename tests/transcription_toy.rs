@@ -277,6 +277,7 @@ pub fn full_spec() -> OcpSpec {
         inputs: Freedom::Free,
         parameters: Freedom::Free,
         process_noise: true,
+        merged_nodes: false,
     }
 }
 
@@ -301,6 +302,68 @@ fn layout_counts_match_the_spec() {
     });
     assert_eq!(nlp.n_vars(), 15 + 24 + 4 + 2 + 4);
     assert_eq!(nlp.n_rows(), 24 + 8 + 4 + 4 + 4);
+    // Merged, nodes 1..4 are the last collocation points: 4×2 fewer variables and no
+    // continuity rows.
+    let nlp = toy_problem(merged_spec());
+    assert_eq!(nlp.n_vars(), 15 - 8 + 24 + 4 + 2 + 4);
+    assert_eq!(nlp.n_rows(), 24 + 4 + 4 + 4);
+}
+
+/// The explicit form (continuity rows, no noise) with the nodes merged into the points.
+fn merged_spec() -> OcpSpec {
+    OcpSpec {
+        process_noise: false,
+        merged_nodes: true,
+        ..full_spec()
+    }
+}
+
+#[test]
+fn merged_nodes_keep_the_optimum_of_separate_nodes() {
+    let solve = |nlp: &mut CollocationNlp| {
+        let sol = lbmpc::nlp::solve(
+            nlp,
+            &IpoptOptions::new().tol(1e-10),
+            &Default::default(),
+            Default::default(),
+        )
+        .expect("solve runs");
+        assert!(sol.status.is_success(), "{:?}", sol.status);
+        sol
+    };
+    let mut separate = toy_problem(OcpSpec {
+        process_noise: false,
+        ..full_spec()
+    });
+    let mut merged = toy_problem(merged_spec());
+    let (a, b) = (solve(&mut separate), solve(&mut merged));
+    assert!(
+        (a.objective - b.objective).abs() < 1e-7 * (1.0 + a.objective.abs()),
+        "{} vs {}",
+        a.objective,
+        b.objective
+    );
+    for k in 0..=4 {
+        let xa = separate.values(separate.layout().xc_node(k), &a.x);
+        let xb = merged.values(merged.layout().xc_node(k), &b.x);
+        for (p, q) in xa.iter().zip(&xb) {
+            assert!((p - q).abs() < 1e-5, "node {k}: {xa:?} vs {xb:?}");
+        }
+    }
+}
+
+#[test]
+fn merged_nodes_with_process_noise_are_refused() {
+    let err = OcpBuilder::new(
+        &Toy,
+        OcpSpec {
+            merged_nodes: true,
+            ..full_spec()
+        },
+    )
+    .err()
+    .expect("refused");
+    assert!(err.to_string().contains("process noise"), "{err}");
 }
 
 #[test]
@@ -406,6 +469,7 @@ fn whole_nlp_derivatives_match_finite_differences() {
                 ..full_spec()
             },
         ),
+        (5, merged_spec()),
     ] {
         let mut nlp = toy_problem(spec);
         let (x, lambda) = random_point(&nlp, seed);

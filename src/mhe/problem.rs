@@ -53,6 +53,7 @@ impl MheProblem {
             inputs: Freedom::Fixed,
             parameters: Freedom::Free,
             process_noise: true,
+            merged_nodes: false,
         };
         let mut b = OcpBuilder::new(model, spec)?;
         let inf = f64::INFINITY;

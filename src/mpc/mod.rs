@@ -13,7 +13,7 @@ pub use instance::{
     InstanceError, InstanceInput, InstanceSolution, ModelKind, MpcInstance, MPC_INSTANCE_SCHEMA,
 };
 pub use problem::{MpcProblem, OutputLimit, J_PER_KWH};
-pub use settings::{narrow_band, MpcSettings, MAX_ELEMENTS_PER_SAMPLE};
+pub use settings::{narrow_band, MpcSettings, NodeStates, MAX_ELEMENTS_PER_SAMPLE};
 
 use crate::model::HvacModel;
 use crate::nlp::{self, SolveControl, SolveStats, SolveStatus, StartPoint, WarmStart};
@@ -123,14 +123,15 @@ pub enum MpcError {
     },
     /// A settings change would change the NLP's shape (build a new MPC for that).
     #[error(
-        "MPC settings change (horizon, degree, elements per sample) {built:?} -> {asked:?}: \
+        "MPC settings change (horizon, degree, elements per sample, merged nodes) {built:?} -> \
+         {asked:?}: \
          the problem shape is fixed when the MPC is built"
     )]
     ShapeChange {
         /// The shape the MPC was built with.
-        built: (usize, usize, usize),
+        built: (usize, usize, usize, bool),
         /// The shape asked for.
-        asked: (usize, usize, usize),
+        asked: (usize, usize, usize, bool),
     },
     /// An input is not finite.
     #[error("MPC input `{what}` is not finite at index {index}")]
@@ -171,8 +172,10 @@ pub struct EconomicMpc {
 
 impl EconomicMpc {
     /// Builds the MPC's NLP once for `model` and `settings`.
-    pub fn new(model: Arc<dyn HvacModel>, settings: MpcSettings) -> Result<Self, MpcError> {
+    pub fn new(model: Arc<dyn HvacModel>, mut settings: MpcSettings) -> Result<Self, MpcError> {
         settings.validate()?;
+        // Fixed now, so that the settings (and instances written from them) name the form.
+        settings.node_states = settings.node_states.resolve(&settings.ipopt);
         let mut problem = MpcProblem::new(model.as_ref(), &settings)?;
         problem.set_input_bounds(settings.t_cs_bounds_c, settings.t_zs_bounds_c);
         Ok(Self {
@@ -192,10 +195,11 @@ impl EconomicMpc {
     }
 
     /// Replaces the settings that can change between solves (weights and bounds are
-    /// loaded each step). The shape — horizon, degree, elements — is fixed when the MPC is
-    /// built: a change of it is an error, and the settings stay as they were.
-    pub fn set_settings(&mut self, settings: MpcSettings) -> Result<(), MpcError> {
+    /// loaded each step). The shape — horizon, degree, elements, node form — is fixed when
+    /// the MPC is built: a change of it is an error, and the settings stay as they were.
+    pub fn set_settings(&mut self, mut settings: MpcSettings) -> Result<(), MpcError> {
         settings.validate()?;
+        settings.node_states = settings.node_states.resolve(&settings.ipopt);
         if settings.shape() != self.settings.shape() {
             return Err(MpcError::ShapeChange {
                 built: self.settings.shape(),
@@ -247,9 +251,19 @@ impl EconomicMpc {
         }
     }
 
-    /// Continues from a snapshot taken of an MPC with the same model and settings.
+    /// Continues from a snapshot taken of an MPC with the same model and settings. A warm
+    /// start whose sizes do not fit this MPC's NLP (taken in another layout, e.g. the other
+    /// [`NodeStates`] form after the linear solver changed) is dropped: the next solve
+    /// starts cold.
     pub fn restore(&mut self, s: MpcSnapshot) {
-        self.warm = s.warm;
+        let dims = crate::nlp::Nlp::dims(&self.problem.nlp);
+        let fits = |w: &WarmStart| {
+            w.x.len() == dims.n_vars
+                && w.lambda.len() == dims.n_cons
+                && w.z_lower.len() == dims.n_vars
+                && w.z_upper.len() == dims.n_vars
+        };
+        self.warm = s.warm.filter(fits);
         self.unshifted = s.unshifted;
         self.plan = s.plan;
         self.plan_age = s.plan_age;

@@ -56,6 +56,7 @@ impl MpcProblem {
             inputs: Freedom::Free,
             parameters: Freedom::Fixed,
             process_noise: false,
+            merged_nodes: settings.node_states.merged(&settings.ipopt),
         };
         let mut b = OcpBuilder::new(model, spec)?;
         let n_u = b.dims().n_u;

@@ -59,6 +59,53 @@ pub struct MpcSettings {
     pub deadline: Option<Duration>,
     /// Ipopt options for every solve.
     pub ipopt: IpoptOptions,
+    /// Whether node states are variables of their own or the last collocation points
+    /// (`OcpSpec::merged_nodes`). Settings saved before the field existed read as
+    /// `Separate`, the layout their warm starts were taken in.
+    #[serde(default = "NodeStates::separate")]
+    pub node_states: NodeStates,
+}
+
+/// How the MPC's NLP holds the states at the sample nodes (docs/design.md §8).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NodeStates {
+    /// Merged with this crate's LDLᵀ, separate with any other linear solver: the faster
+    /// form for each (one-day closed loop at 8050ffc with the LDLᵀ: EXMPC's MPC median
+    /// 240 → 145 ms, LBMPC's 61 → 51 ms, the same energy to 4e-7; with MUMPS, merging
+    /// made EXMPC 2-3× slower). Resolved when the MPC is built.
+    #[default]
+    Auto,
+    /// Variables of their own, tied to the last collocation point by continuity rows.
+    Separate,
+    /// The last collocation point of the interval before (no continuity rows).
+    Merged,
+}
+
+impl NodeStates {
+    fn separate() -> Self {
+        NodeStates::Separate
+    }
+
+    /// Whether the nodes are merged for a solve with `ipopt`'s linear solver.
+    pub fn merged(self, ipopt: &IpoptOptions) -> bool {
+        match self {
+            NodeStates::Merged => true,
+            NodeStates::Separate => false,
+            NodeStates::Auto => {
+                ipopt.selected_linear_solver() == Some(crate::nlp::LinearSolver::RustLdl)
+            }
+        }
+    }
+
+    /// `Merged` or `Separate`, as [`merged`](Self::merged) decides for `ipopt`.
+    pub fn resolve(self, ipopt: &IpoptOptions) -> Self {
+        if self.merged(ipopt) {
+            NodeStates::Merged
+        } else {
+            NodeStates::Separate
+        }
+    }
 }
 
 impl Default for MpcSettings {
@@ -88,6 +135,7 @@ impl Default for MpcSettings {
                 .max_iter(500)
                 .with("mumps_permuting_scaling", 5)
                 .with("mumps_scaling", 0),
+            node_states: NodeStates::Auto,
         }
     }
 }
@@ -158,8 +206,13 @@ impl MpcSettings {
     }
 
     /// The NLP's shape (horizon, degree, elements per sample): fixed once the MPC is built.
-    pub fn shape(&self) -> (usize, usize, usize) {
-        (self.horizon, self.degree, self.elements_per_sample)
+    pub fn shape(&self) -> (usize, usize, usize, bool) {
+        (
+            self.horizon,
+            self.degree,
+            self.elements_per_sample,
+            self.node_states.merged(&self.ipopt),
+        )
     }
 
     /// Comfort back-off for an MPC on a learned (identified) model, K. Measured on Miami,

@@ -65,6 +65,11 @@ impl OcpBuilder {
                 spec.dt_s
             )));
         }
+        if spec.merged_nodes && spec.process_noise {
+            return Err(TranscriptionError::Spec(
+                "merged node states need a transcription without process noise".into(),
+            ));
+        }
         let radau =
             Radau::new(spec.degree).map_err(|e| TranscriptionError::Collocation(e.to_string()))?;
         let dims = model.dims();
@@ -119,7 +124,12 @@ impl OcpBuilder {
         for k in 0..=k_n {
             let free = k > 0 || free0;
             for i in 0..n_xc {
-                let s = b.new_src(free, Some((k, "xc", i)));
+                // Merged: a placeholder until the collocation points exist (below).
+                let s = if spec.merged_nodes && k > 0 {
+                    Src::Fixed(usize::MAX)
+                } else {
+                    b.new_src(free, Some((k, "xc", i)))
+                };
                 b.terms.layout.xc_node.push(s);
             }
             for i in 0..n_xd {
@@ -131,6 +141,15 @@ impl OcpBuilder {
             for i in 0..spec.elements_per_sample * d * n_xc {
                 let v = b.new_var(Some((k, "col", i)));
                 b.terms.layout.xc_col.push(v);
+            }
+        }
+        if spec.merged_nodes {
+            let last = spec.elements_per_sample * d - 1;
+            for k in 1..=k_n {
+                for i in 0..n_xc {
+                    b.terms.layout.xc_node[k * n_xc + i] =
+                        Src::Var(b.terms.layout.point_var(k - 1, last, i));
+                }
             }
         }
         for k in 0..k_n {
@@ -233,10 +252,9 @@ impl OcpBuilder {
             }
             // Continuity: x_c,{k+1,0} − x_c,{k,S−1,d} = 0. With process noise there is no
             // row: the jump x_c,{k+1,0} − x_c,{k,S−1,d} *is* the noise w_k, penalised through
-            // `noise_terms` (the same NLP with 2·n_xc fewer KKT rows per interval). Without
-            // noise the row stays: merging the node into the last point, the other way to
-            // drop it, made EXMPC's stiff plant NLP take 2-3× longer per solve.
-            if !self.terms.spec.process_noise {
+            // `noise_terms` (the same NLP with 2·n_xc fewer KKT rows per interval). With
+            // merged nodes there is none either: the node is the last point.
+            if !self.terms.spec.process_noise && !self.terms.spec.merged_nodes {
                 let last = self.points_per_sample() - 1;
                 for o in 0..n_xc {
                     let row = self.new_row(0.0, 0.0, Some((k, "cont", o)));

@@ -31,4 +31,10 @@ pub struct OcpSpec {
     pub parameters: Freedom,
     /// Additive process noise w_k on every state at each interval end (MHE).
     pub process_noise: bool,
+    /// The continuous states of node k+1 *are* the last collocation point of interval k
+    /// (Radau's last point is the interval's end), instead of variables of their own tied
+    /// to it by continuity rows: n_xc fewer variables and rows per interval, the same NLP.
+    /// Only without process noise (with it, the node jump is the noise). Faster with this
+    /// crate's LDLᵀ, slower with MUMPS (docs/benchmarks.md); see `MpcSettings::node_states`.
+    pub merged_nodes: bool,
 }
