@@ -24,7 +24,9 @@
 //! that slot's array was freed, so the slot is dead and is dropped. Nothing is written
 //! into Ipopt's arrays beyond the sizes it asks for (we ask for the smallest). Every solve
 //! that uses this solver runs inside one `Session` (under `IPOPT_LOCK`), which empties
-//! the registry when it ends, after `FreeIpoptProblem`.
+//! the registry when it ends, after `FreeIpoptProblem`. Only the analyses of the last
+//! [`CACHED_PATTERNS`] patterns outlive a session (shared, immutable, bounded), so that the
+//! next solve of the same NLP skips its analysis.
 //!
 //! # Failures
 //! Each entry point runs under `catch_unwind`: a panic never crosses into Ipopt. A panic or
@@ -33,12 +35,10 @@
 
 use std::os::raw::c_int;
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::{Mutex, MutexGuard};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use ipopt_sys as ffi;
-
-use std::sync::Arc;
 
 use super::{FactorError, LdlSettings, Pattern, SparseLdl};
 
