@@ -309,6 +309,19 @@ fn layout_counts_match_the_spec() {
     assert_eq!(nlp.n_rows(), 24 + 4 + 4 + 4);
 }
 
+/// Solves cold to Ipopt's `tol` 1e-10, so that two forms of one NLP can be compared.
+fn solve_tight(nlp: &mut CollocationNlp) -> lbmpc::nlp::Solution {
+    let sol = lbmpc::nlp::solve(
+        nlp,
+        &IpoptOptions::new().tol(1e-10),
+        &Default::default(),
+        Default::default(),
+    )
+    .expect("solve runs");
+    assert!(sol.status.is_success(), "{:?}", sol.status);
+    sol
+}
+
 /// The explicit form (continuity rows, no noise) with the nodes merged into the points.
 fn merged_spec() -> OcpSpec {
     OcpSpec {
@@ -320,23 +333,12 @@ fn merged_spec() -> OcpSpec {
 
 #[test]
 fn merged_nodes_keep_the_optimum_of_separate_nodes() {
-    let solve = |nlp: &mut CollocationNlp| {
-        let sol = lbmpc::nlp::solve(
-            nlp,
-            &IpoptOptions::new().tol(1e-10),
-            &Default::default(),
-            Default::default(),
-        )
-        .expect("solve runs");
-        assert!(sol.status.is_success(), "{:?}", sol.status);
-        sol
-    };
     let mut separate = toy_problem(OcpSpec {
         process_noise: false,
         ..full_spec()
     });
     let mut merged = toy_problem(merged_spec());
-    let (a, b) = (solve(&mut separate), solve(&mut merged));
+    let (a, b) = (solve_tight(&mut separate), solve_tight(&mut merged));
     assert!(
         (a.objective - b.objective).abs() < 1e-7 * (1.0 + a.objective.abs()),
         "{} vs {}",
@@ -368,21 +370,10 @@ fn merged_nodes_with_process_noise_are_refused() {
 
 #[test]
 fn eliminated_continuity_keeps_the_optimum_of_the_explicit_formulation() {
-    let solve = |nlp: &mut CollocationNlp| {
-        let sol = lbmpc::nlp::solve(
-            nlp,
-            &IpoptOptions::new().tol(1e-10),
-            &Default::default(),
-            Default::default(),
-        )
-        .expect("solve runs");
-        assert!(sol.status.is_success(), "{:?}", sol.status);
-        sol
-    };
     let mut implicit = toy_problem(full_spec());
     let mut explicit = toy_problem_with(full_spec(), true);
     assert_eq!(explicit.n_rows(), implicit.n_rows() + 8);
-    let (a, b) = (solve(&mut implicit), solve(&mut explicit));
+    let (a, b) = (solve_tight(&mut implicit), solve_tight(&mut explicit));
     println!(
         "objective {} (jump penalised) vs {} (explicit rows)",
         a.objective, b.objective
