@@ -5,7 +5,8 @@
 //!     [--seed 1] [--plant-seed 7] [--excitation-seed 11] [--weather FILE.epw]
 //!     [--start MM-DD] [--warmup-hours 24] [--missing 0.0] [--learned-plant]
 //!     [--out report.json] [--records records.json]
-//!     [--px 10] [--pw-zone 30] [--pw-sc 200] [--pw-sh 4] [--pp-c 1] [--pp-u 100]
+//!     [--px 10] [--px-mass 10] [--pw-mass 1000] [--pw-zone 300] [--pw-sc 200] [--pw-sh 4]
+//!     [--pp-c 1] [--pp-u 100]
 //!     [--pp-a 1] [--pp-nn 100] [--horizon 24] [--threshold 0.75]
 //!     [--offline-start LOG.csv [--offline-passes 2]]
 //!
@@ -93,6 +94,12 @@ struct Cli {
     /// MHE arrival-cost weight on every state.
     #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
     px: Option<f64>,
+    /// MHE arrival-cost weight on the mass temperatures T_m (two-node zone; after --px).
+    #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
+    px_mass: Option<f64>,
+    /// MHE process-noise weight of the mass temperatures T_m (two-node zone).
+    #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
+    pw_mass: Option<f64>,
     /// MHE process-noise weight of the zones.
     #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
     pw_zone: Option<f64>,
@@ -210,6 +217,8 @@ impl TryFrom<Cli> for Args {
         if let Some(w) = c.px {
             settings.px = lbmpc::mhe::StateWeights::uniform(w);
         }
+        set(&mut settings.px.mass, c.px_mass);
+        set(&mut settings.pw.mass, c.pw_mass);
         set(&mut settings.pw.zone, c.pw_zone);
         set(&mut settings.pw.t_sc, c.pw_sc);
         set(&mut settings.pw.t_sh, c.pw_sh);

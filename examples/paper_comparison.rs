@@ -98,8 +98,8 @@ struct Args {
     /// LBMPC's comfort back-off: K (it plans for the band narrowed by this on each side;
     /// default 0.4), or `earned` (per horizon step and side, the 90 % quantile of its own
     /// plans' zone-prediction errors over the last day, 0.4 K until it knows enough;
-    /// docs/design.md §10.4).
-    #[arg(long, value_name = "K|earned")]
+    /// docs/design.md §10.4), or `earned:Q` (the same at quantile Q).
+    #[arg(long, value_name = "K|earned[:Q]")]
     lbmpc_backoff: Option<BackoffChoice>,
     /// Only redraw the figures from the results already in --out (no simulation).
     #[arg(long)]

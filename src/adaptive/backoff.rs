@@ -47,13 +47,17 @@ impl Default for EarnedBackoff {
     }
 }
 
-/// A back-off as a command line names it: a constant in K, or `earned`.
+/// A back-off as a command line names it: a constant in K, `earned`, or `earned:Q` (the
+/// earned back-off at quantile Q instead of the default 0.9).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum BackoffChoice {
     /// The constant back-off, K.
     Constant(f64),
-    /// The earned back-off with its default settings.
-    Earned,
+    /// The earned back-off with its default settings but this quantile.
+    Earned {
+        /// `EarnedBackoff::quantile`, in (0, 1).
+        quantile: f64,
+    },
 }
 
 impl std::str::FromStr for BackoffChoice {
@@ -61,12 +65,22 @@ impl std::str::FromStr for BackoffChoice {
 
     fn from_str(s: &str) -> Result<Self, String> {
         if s == "earned" {
-            return Ok(Self::Earned);
+            return Ok(Self::Earned {
+                quantile: EarnedBackoff::default().quantile,
+            });
+        }
+        if let Some(q) = s.strip_prefix("earned:") {
+            return match q.parse::<f64>() {
+                Ok(q) if q > 0.0 && q < 1.0 => Ok(Self::Earned { quantile: q }),
+                _ => Err(format!(
+                    "`{s}`: the quantile after `earned:` must be a number in (0, 1)"
+                )),
+            };
         }
         match s.parse::<f64>() {
             Ok(k) if k.is_finite() && k >= 0.0 => Ok(Self::Constant(k)),
             _ => Err(format!(
-                "`{s}` is neither a back-off in K (finite, >= 0) nor `earned`"
+                "`{s}` is neither a back-off in K (finite, >= 0) nor `earned` / `earned:Q`"
             )),
         }
     }
@@ -78,7 +92,13 @@ impl BackoffChoice {
     pub fn rule_and_k(self, default_k: f64) -> (BackoffRule, f64) {
         match self {
             Self::Constant(k) => (BackoffRule::Constant, k),
-            Self::Earned => (BackoffRule::Earned(EarnedBackoff::default()), default_k),
+            Self::Earned { quantile } => (
+                BackoffRule::Earned(EarnedBackoff {
+                    quantile,
+                    ..EarnedBackoff::default()
+                }),
+                default_k,
+            ),
         }
     }
 }
@@ -212,8 +232,17 @@ mod tests {
     #[test]
     fn a_backoff_flag_is_a_constant_or_earned_and_nothing_else() {
         assert_eq!("0.25".parse(), Ok(BackoffChoice::Constant(0.25)));
-        assert_eq!("earned".parse(), Ok(BackoffChoice::Earned));
-        for bad in ["-0.1", "inf", "NaN", "Earned", ""] {
+        assert_eq!(
+            "earned".parse(),
+            Ok(BackoffChoice::Earned { quantile: 0.9 })
+        );
+        assert_eq!(
+            "earned:0.75".parse(),
+            Ok(BackoffChoice::Earned { quantile: 0.75 })
+        );
+        for bad in [
+            "-0.1", "inf", "NaN", "Earned", "", "earned:", "earned:1", "earned:0", "earned:x",
+        ] {
             let e = bad.parse::<BackoffChoice>().unwrap_err();
             assert!(e.contains(&format!("`{bad}`")), "{e}");
         }
@@ -222,8 +251,16 @@ mod tests {
             (BackoffRule::Constant, 0.3)
         );
         assert_eq!(
-            BackoffChoice::Earned.rule_and_k(0.4),
+            BackoffChoice::Earned { quantile: 0.9 }.rule_and_k(0.4),
             (BackoffRule::Earned(EarnedBackoff::default()), 0.4)
+        );
+        let (rule, _) = BackoffChoice::Earned { quantile: 0.75 }.rule_and_k(0.4);
+        assert_eq!(
+            rule,
+            BackoffRule::Earned(EarnedBackoff {
+                quantile: 0.75,
+                ..EarnedBackoff::default()
+            })
         );
     }
 
