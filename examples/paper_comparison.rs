@@ -98,8 +98,10 @@ struct Args {
     /// LBMPC's comfort back-off: K (it plans for the band narrowed by this on each side;
     /// default 0.4), or `earned` (per horizon step and side, the 90 % quantile of its own
     /// plans' zone-prediction errors over the last day, 0.4 K until it knows enough;
-    /// docs/design.md §10.4), or `earned:Q` (the same at quantile Q).
-    #[arg(long, value_name = "K|earned[:Q]")]
+    /// docs/design.md §10.4), `earned:Q` (the same at quantile Q) or `earned:Q:S` (nodes
+    /// past step S take step S's errors; `earned:0.9:1` is one back-off from the one-step
+    /// errors).
+    #[arg(long, value_name = "K|earned[:Q[:S]]")]
     lbmpc_backoff: Option<BackoffChoice>,
     /// Only redraw the figures from the results already in --out (no simulation).
     #[arg(long)]

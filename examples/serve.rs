@@ -53,9 +53,9 @@ struct Args {
     /// The identification's excitation range.
     #[arg(long, default_value_t = ExcitationRange::Wide)]
     excitation: ExcitationRange,
-    /// The comfort back-off: a constant in K, or `earned` / `earned:Q` (from the plans' own
-    /// errors, at quantile Q, default 0.9).
-    #[arg(long, value_name = "K|earned[:Q]")]
+    /// The comfort back-off: a constant in K, or `earned[:Q[:S]]` (from the plans' own
+    /// errors, at quantile Q, default 0.9; nodes past step S take step S's errors).
+    #[arg(long, value_name = "K|earned[:Q[:S]]")]
     backoff: Option<BackoffChoice>,
     /// The estimator's defences against bad data (docs/design.md §7): recommended (the
     /// default here: a service meets stuck, spiking and missing sensors, and over 30 June

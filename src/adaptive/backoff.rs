@@ -34,6 +34,11 @@ pub struct EarnedBackoff {
     pub min_samples: usize,
     /// Largest back-off on a side, K.
     pub max_k: f64,
+    /// Where set, node l takes the errors of step min(l, max_step) instead of its own: 1
+    /// gives every node the one-step errors (one back-off for the whole horizon, as the
+    /// plan is redone every sample). `None`: each step its own. Absent in older files.
+    #[serde(default)]
+    pub max_step: Option<usize>,
 }
 
 impl Default for EarnedBackoff {
@@ -43,20 +48,24 @@ impl Default for EarnedBackoff {
             window_samples: 288,
             min_samples: 36,
             max_k: 1.5,
+            max_step: None,
         }
     }
 }
 
-/// A back-off as a command line names it: a constant in K, `earned`, or `earned:Q` (the
-/// earned back-off at quantile Q instead of the default 0.9).
+/// A back-off as a command line names it: a constant in K, `earned`, `earned:Q` (the
+/// earned back-off at quantile Q instead of the default 0.9) or `earned:Q:S` (and every
+/// node past step S takes step S's errors, `EarnedBackoff::max_step`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum BackoffChoice {
     /// The constant back-off, K.
     Constant(f64),
-    /// The earned back-off with its default settings but this quantile.
+    /// The earned back-off with its default settings but these.
     Earned {
         /// `EarnedBackoff::quantile`, in (0, 1).
         quantile: f64,
+        /// `EarnedBackoff::max_step`, at least 1.
+        max_step: Option<usize>,
     },
 }
 
@@ -67,20 +76,37 @@ impl std::str::FromStr for BackoffChoice {
         if s == "earned" {
             return Ok(Self::Earned {
                 quantile: EarnedBackoff::default().quantile,
+                max_step: None,
             });
         }
-        if let Some(q) = s.strip_prefix("earned:") {
-            return match q.parse::<f64>() {
-                Ok(q) if q > 0.0 && q < 1.0 => Ok(Self::Earned { quantile: q }),
-                _ => Err(format!(
-                    "`{s}`: the quantile after `earned:` must be a number in (0, 1)"
-                )),
+        if let Some(rest) = s.strip_prefix("earned:") {
+            let (q, step) = match rest.split_once(':') {
+                Some((q, step)) => (q, Some(step)),
+                None => (rest, None),
             };
+            let quantile = match q.parse::<f64>() {
+                Ok(q) if q > 0.0 && q < 1.0 => q,
+                _ => {
+                    return Err(format!(
+                        "`{s}`: the quantile after `earned:` must be a number in (0, 1)"
+                    ))
+                }
+            };
+            let max_step = match step.map(str::parse::<usize>) {
+                None => None,
+                Some(Ok(m)) if m >= 1 => Some(m),
+                Some(_) => {
+                    return Err(format!(
+                        "`{s}`: the step after `earned:Q:` must be a whole number >= 1"
+                    ))
+                }
+            };
+            return Ok(Self::Earned { quantile, max_step });
         }
         match s.parse::<f64>() {
             Ok(k) if k.is_finite() && k >= 0.0 => Ok(Self::Constant(k)),
             _ => Err(format!(
-                "`{s}` is neither a back-off in K (finite, >= 0) nor `earned` / `earned:Q`"
+                "`{s}` is neither a back-off in K (finite, >= 0) nor `earned[:Q[:S]]`"
             )),
         }
     }
@@ -92,9 +118,10 @@ impl BackoffChoice {
     pub fn rule_and_k(self, default_k: f64) -> (BackoffRule, f64) {
         match self {
             Self::Constant(k) => (BackoffRule::Constant, k),
-            Self::Earned { quantile } => (
+            Self::Earned { quantile, max_step } => (
                 BackoffRule::Earned(EarnedBackoff {
                     quantile,
+                    max_step,
                     ..EarnedBackoff::default()
                 }),
                 default_k,
@@ -123,6 +150,9 @@ impl EarnedBackoff {
                 "backoff max_k = {}: must be finite and >= 0",
                 self.max_k
             ));
+        }
+        if self.max_step == Some(0) {
+            return Err("backoff max_step = 0: must be >= 1 (or none)".into());
         }
         Ok(())
     }
@@ -177,9 +207,9 @@ impl PredictionErrors {
     }
 
     /// The back-off (from the lower edge, from the upper edge) in K at step l (1..=N):
-    /// the `quantile` of how much colder, and how much warmer, the zones were than planned,
-    /// in [0, max_k]; `fallback_k` on both sides with fewer than `min_samples` samples of
-    /// errors (`n_zones` per sample).
+    /// the `quantile` of how much colder, and how much warmer, the zones were than planned
+    /// at step l (or `max_step`, if that comes first), in [0, max_k]; `fallback_k` on both
+    /// sides with fewer than `min_samples` samples of errors (`n_zones` per sample).
     pub fn backoff_k(
         &self,
         l: usize,
@@ -187,6 +217,7 @@ impl PredictionErrors {
         n_zones: usize,
         fallback_k: f64,
     ) -> (f64, f64) {
+        let l = rule.max_step.map_or(l, |m| l.min(m));
         let Some(errors) = self.errors.get(l.wrapping_sub(1)) else {
             return (fallback_k, fallback_k);
         };
@@ -234,14 +265,39 @@ mod tests {
         assert_eq!("0.25".parse(), Ok(BackoffChoice::Constant(0.25)));
         assert_eq!(
             "earned".parse(),
-            Ok(BackoffChoice::Earned { quantile: 0.9 })
+            Ok(BackoffChoice::Earned {
+                quantile: 0.9,
+                max_step: None
+            })
         );
         assert_eq!(
             "earned:0.75".parse(),
-            Ok(BackoffChoice::Earned { quantile: 0.75 })
+            Ok(BackoffChoice::Earned {
+                quantile: 0.75,
+                max_step: None
+            })
+        );
+        assert_eq!(
+            "earned:0.9:1".parse(),
+            Ok(BackoffChoice::Earned {
+                quantile: 0.9,
+                max_step: Some(1)
+            })
         );
         for bad in [
-            "-0.1", "inf", "NaN", "Earned", "", "earned:", "earned:1", "earned:0", "earned:x",
+            "-0.1",
+            "inf",
+            "NaN",
+            "Earned",
+            "",
+            "earned:",
+            "earned:1",
+            "earned:0",
+            "earned:x",
+            "earned:0.9:",
+            "earned:0.9:0",
+            "earned:0.9:1.5",
+            "earned:0.9:1:2",
         ] {
             let e = bad.parse::<BackoffChoice>().unwrap_err();
             assert!(e.contains(&format!("`{bad}`")), "{e}");
@@ -251,14 +307,23 @@ mod tests {
             (BackoffRule::Constant, 0.3)
         );
         assert_eq!(
-            BackoffChoice::Earned { quantile: 0.9 }.rule_and_k(0.4),
+            BackoffChoice::Earned {
+                quantile: 0.9,
+                max_step: None
+            }
+            .rule_and_k(0.4),
             (BackoffRule::Earned(EarnedBackoff::default()), 0.4)
         );
-        let (rule, _) = BackoffChoice::Earned { quantile: 0.75 }.rule_and_k(0.4);
+        let (rule, _) = BackoffChoice::Earned {
+            quantile: 0.75,
+            max_step: Some(2),
+        }
+        .rule_and_k(0.4);
         assert_eq!(
             rule,
             BackoffRule::Earned(EarnedBackoff {
                 quantile: 0.75,
+                max_step: Some(2),
                 ..EarnedBackoff::default()
             })
         );
@@ -294,6 +359,15 @@ mod tests {
             (1.5, 0.0),
             "clamped at max_k"
         );
+        // Capped at step 1, every node takes the one-step errors; at step 2, node 3 takes
+        // step 2's.
+        let capped = |m| EarnedBackoff {
+            max_step: Some(m),
+            ..rule
+        };
+        assert_eq!(e.backoff_k(3, &capped(1), 1, 0.4), (0.0, 0.0));
+        assert_eq!(e.backoff_k(3, &capped(2), 1, 0.4), (1.0, 0.0));
+        assert_eq!(e.backoff_k(1, &capped(2), 1, 0.4), (0.0, 0.0));
         // A step with too few errors gets the constant.
         let strict = EarnedBackoff {
             min_samples: 3,
@@ -328,6 +402,7 @@ mod tests {
             window_samples: 8,
             quantile: 0.5,
             max_k: 5.0,
+            max_step: None,
         };
         // The newest 8 errors are 0.42..0.49 K warmer: median 0.455.
         let (lo, hi) = e.backoff_k(1, &rule, 1, 0.4);
@@ -342,6 +417,11 @@ mod tests {
             ..EarnedBackoff::default()
         };
         assert!(bad.validate().unwrap_err().contains("quantile"));
+        let bad = EarnedBackoff {
+            max_step: Some(0),
+            ..EarnedBackoff::default()
+        };
+        assert!(bad.validate().unwrap_err().contains("max_step"));
         assert!(EarnedBackoff::default().validate().is_ok());
     }
 }
