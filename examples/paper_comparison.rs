@@ -185,12 +185,24 @@ struct Args {
     /// recommended (gate, stuck detection, guard) or all (plus the pseudo-Huber loss).
     #[arg(long, value_enum, default_value_t = DefencesFlag::Auto)]
     mhe_defences: DefencesFlag,
+    /// The MHE's arrival-cost weight on the mass temperatures T_m (two-node zone), K⁻²
+    /// (default 10, docs/design.md §7.5).
+    #[arg(long, value_name = "W", value_parser = px_weight)]
+    mhe_px_mass: Option<f64>,
     /// Ipopt's linear solver for the solves whose settings name none, i.e. the MPCs':
     /// rust-ldl (this crate's sparse LDLᵀ, the default) or mumps (Debian's Ipopt
     /// default); ma57, ma86, ma97 or pardiso where Ipopt finds them. The MHE's settings
     /// name MUMPS, faster on its dense parameter block.
     #[arg(long, default_value = "rust-ldl", value_name = "NAME")]
     linear_solver: LinearSolver,
+}
+
+/// An arrival-cost weight: finite and >= 0.
+fn px_weight(v: &str) -> Result<f64, String> {
+    match v.parse::<f64>() {
+        Ok(w) if w.is_finite() && w >= 0.0 => Ok(w),
+        _ => Err(format!("`{v}` is not a weight (finite, >= 0)")),
+    }
 }
 
 /// The values of `--mhe-defences`.
@@ -594,9 +606,15 @@ fn main() -> ExitCode {
     hooks.identification = Some(Box::new(MheIdentification {
         form,
         zone: args.zone,
-        settings: MheSettings {
-            defences,
-            ..MheSettings::default()
+        settings: {
+            let mut mhe = MheSettings {
+                defences,
+                ..MheSettings::default()
+            };
+            if let Some(w) = args.mhe_px_mass {
+                mhe.px.mass = w;
+            }
+            mhe
         },
         excitation: args.excitation.settings(),
         offline,
