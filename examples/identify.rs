@@ -6,8 +6,8 @@
 //!     [--start MM-DD] [--warmup-hours 24] [--missing 0.0] [--learned-plant]
 //!     [--out report.json] [--records records.json]
 //!     [--px 10] [--px-mass 10] [--pw-mass 1000] [--pw-zone 300] [--pw-sc 200] [--pw-sh 4]
-//!     [--pp-c 1] [--pp-u 100]
-//!     [--pp-a 1] [--pp-nn 100] [--horizon 24] [--threshold 0.75]
+//!     [--pp-c 100] [--pp-cm 100] [--pp-u 100]
+//!     [--pp-a 100] [--pp-fq 1] [--pp-nn 100] [--horizon 24] [--threshold 0.75]
 //!     [--offline-start LOG.csv [--offline-passes 2]]
 //!
 //! Prints the convergence step, the 4-hour prediction RMSE of zones, T_sc and T_sh after
@@ -48,9 +48,9 @@ struct Cli {
     /// The learned model's supply-air maps (docs/design.md §5): bounded, zone-aware or paper.
     #[arg(long, default_value_t = MapForm::Bounded)]
     form: MapForm,
-    /// The learned zone (docs/design.md §5.2): one-node (default) or two-node (air plus an
-    /// unmeasured thermal mass, facade irradiance).
-    #[arg(long, default_value_t = ZoneForm::OneNode)]
+    /// The learned zone (docs/design.md §5.2): two-node (default; air plus an unmeasured
+    /// thermal mass, facade irradiance) or one-node (the paper's).
+    #[arg(long, default_value_t = ZoneForm::default())]
     zone: ZoneForm,
     /// The T_cs range of the excitation (docs/design.md §10.1): wide (default, 11-30 °C) or
     /// paper (11-24 °C).
@@ -112,12 +112,18 @@ struct Cli {
     /// MHE parameter weight of the capacitances.
     #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
     pp_c: Option<f64>,
+    /// MHE parameter weight of the mass capacitances C_m (two-node zone).
+    #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
+    pp_cm: Option<f64>,
     /// MHE parameter weight of the conductances.
     #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
     pp_u: Option<f64>,
     /// MHE parameter weight of the apertures.
     #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
     pp_a: Option<f64>,
+    /// MHE parameter weight of the gain shares f_q (two-node zone).
+    #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
+    pp_fq: Option<f64>,
     /// MHE parameter weight of the networks.
     #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
     pp_nn: Option<f64>,
@@ -223,9 +229,11 @@ impl TryFrom<Cli> for Args {
         set(&mut settings.pw.t_sc, c.pw_sc);
         set(&mut settings.pw.t_sh, c.pw_sh);
         set(&mut settings.pp.capacitance, c.pp_c);
+        set(&mut settings.pp.mass_capacitance, c.pp_cm);
         set(&mut settings.pp.conductance, c.pp_u);
         set(&mut settings.pp.aperture, c.pp_a);
         set(&mut settings.pp.network, c.pp_nn);
+        set(&mut settings.pp.gain_share, c.pp_fq);
         settings
             .validate()
             .map_err(|e| format!("MHE settings: {e}"))?;

@@ -55,6 +55,7 @@ use lbmpc::experiment::{
 };
 use lbmpc::identification::BmsLog;
 use lbmpc::mhe::{MheDefences, MheSettings};
+use lbmpc::model::learned::ParamGroup;
 use lbmpc::model::{MapForm, ZoneForm};
 use lbmpc::mpc::MpcSettings;
 use lbmpc::nlp::LinearSolver;
@@ -96,8 +97,8 @@ struct Args {
     #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
     every: u64,
     /// LBMPC's comfort back-off: K (it plans for the band narrowed by this on each side;
-    /// default 0.4), or `earned` (per horizon step and side, the 90 % quantile of its own
-    /// plans' zone-prediction errors over the last day, 0.4 K until it knows enough;
+    /// default 0.2), or `earned` (per horizon step and side, the 90 % quantile of its own
+    /// plans' zone-prediction errors over the last day, the constant until it knows enough;
     /// docs/design.md §10.4), `earned:Q` (the same at quantile Q) or `earned:Q:S` (nodes
     /// past step S take step S's errors; `earned:0.9:1` is one back-off from the one-step
     /// errors).
@@ -165,9 +166,9 @@ struct Args {
     /// paper.
     #[arg(long, default_value_t = MapForm::Bounded)]
     form: MapForm,
-    /// The learned zone (docs/design.md §5.2): one-node (default, the paper's) or two-node
-    /// (air plus an unmeasured thermal mass, facade irradiance).
-    #[arg(long, default_value_t = ZoneForm::OneNode)]
+    /// The learned zone (docs/design.md §5.2): two-node (default; air plus an unmeasured
+    /// thermal mass, facade irradiance) or one-node (the paper's).
+    #[arg(long, default_value_t = ZoneForm::default())]
     zone: ZoneForm,
     /// The identification's T_cs excitation (docs/design.md §10.1), which is also LBMPC's
     /// T_cs range: wide (default, 11-30 °C, the MPC's whole range) or paper (11-24 °C).
@@ -189,6 +190,12 @@ struct Args {
     /// (default 10, docs/design.md §7.5).
     #[arg(long, value_name = "W", value_parser = px_weight)]
     mhe_px_mass: Option<f64>,
+    /// The MHE's weight Pp on one parameter group's relative change per window,
+    /// GROUP=W with GROUP c, u, a, nn, cm, uam or fq (zone capacitances, conductances,
+    /// apertures, network weights, and the two-node zone's mass capacitances, air-mass
+    /// conductances, gain shares; defaults in docs/design.md §7.5); repeatable.
+    #[arg(long, value_name = "GROUP=W", value_parser = pp_assignment)]
+    mhe_pp: Vec<(ParamGroup, f64)>,
     /// Ipopt's linear solver for the solves whose settings name none, i.e. the MPCs':
     /// rust-ldl (this crate's sparse LDLᵀ, the default) or mumps (Debian's Ipopt
     /// default); ma57, ma86, ma97 or pardiso where Ipopt finds them. The MHE's settings
@@ -203,6 +210,28 @@ fn px_weight(v: &str) -> Result<f64, String> {
         Ok(w) if w.is_finite() && w >= 0.0 => Ok(w),
         _ => Err(format!("`{v}` is not a weight (finite, >= 0)")),
     }
+}
+
+/// `--mhe-pp GROUP=W`: a parameter group by its short name and a weight (finite, >= 0).
+fn pp_assignment(v: &str) -> Result<(ParamGroup, f64), String> {
+    let (name, w) = v
+        .split_once('=')
+        .ok_or_else(|| format!("`{v}` is not GROUP=W"))?;
+    let group = match name {
+        "c" => ParamGroup::Capacitance,
+        "u" => ParamGroup::Conductance,
+        "a" => ParamGroup::Aperture,
+        "nn" => ParamGroup::Network,
+        "cm" => ParamGroup::MassCapacitance,
+        "uam" => ParamGroup::MassCoupling,
+        "fq" => ParamGroup::GainShare,
+        _ => {
+            return Err(format!(
+                "`{name}` is not a parameter group (c, u, a, nn, cm, uam or fq)"
+            ))
+        }
+    };
+    Ok((group, px_weight(w)?))
 }
 
 /// The values of `--mhe-defences`.
@@ -613,6 +642,9 @@ fn main() -> ExitCode {
             };
             if let Some(w) = args.mhe_px_mass {
                 mhe.px.mass = w;
+            }
+            for &(group, w) in &args.mhe_pp {
+                *mhe.pp.get_mut(group) = w;
             }
             mhe
         },

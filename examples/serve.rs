@@ -48,7 +48,7 @@ struct Args {
     #[arg(long, default_value_t = 1152, value_name = "N")]
     identify_samples: usize,
     /// The learned zone model.
-    #[arg(long, default_value_t = ZoneForm::OneNode)]
+    #[arg(long, default_value_t = ZoneForm::default())]
     zone: ZoneForm,
     /// The identification's excitation range.
     #[arg(long, default_value_t = ExcitationRange::Wide)]

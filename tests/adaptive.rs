@@ -10,6 +10,7 @@ use lbmpc::adaptive::{
 use lbmpc::building::Building;
 use lbmpc::experiment::bms_sample;
 use lbmpc::mhe::{MheDefences, MheSettings};
+use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
 use lbmpc::mpc::{InputSource, MpcSettings};
 use lbmpc::plant::{Simulator, SimulatorConfig};
 use lbmpc::site::{Forecast, Site};
@@ -216,6 +217,27 @@ fn bad_input_to_the_controller_is_a_clear_error() {
         "{e}"
     );
     assert!(e.to_string().contains("do not overlap"), "{e}");
+
+    // Settings that name another zone form than the model given with them (the default is
+    // two nodes, the paper's spec one) are refused, not silently saved as the wrong form.
+    let one_node =
+        LearnedModel::new(LearnedModelSpec::from_building(&building, MapForm::Bounded)).unwrap();
+    let p0 = one_node.random_params(1);
+    let e = AdaptiveController::from_parts(one_node, AdaptiveSettings::default(), p0, 1)
+        .err()
+        .unwrap();
+    assert!(
+        matches!(
+            e,
+            AdaptiveError::ModelMismatch {
+                settings_zone: ZoneForm::TwoNode,
+                model_zone: ZoneForm::OneNode,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("`one-node`"), "{e}");
 }
 
 /// The RBC's reheat switches are part of the saved state: a zone that engaged its reheat

@@ -10,7 +10,7 @@ use lbmpc::experiment::{
 };
 use lbmpc::identification::reference_params;
 use lbmpc::mhe::MheSettings;
-use lbmpc::model::{LearnedModel, LearnedModelSpec};
+use lbmpc::model::{LearnedModel, LearnedModelSpec, ZoneForm};
 use lbmpc::mpc::MpcSettings;
 use lbmpc::plant::{PlantMeasurement, Simulator, SimulatorConfig};
 use lbmpc::site::{Forecast, Site};
@@ -45,6 +45,8 @@ fn the_experiment_adapter_and_the_controller_give_identical_setpoints() {
             samples: IDENTIFICATION,
             ..Identification::default()
         },
+        // The adapter's mechanics do not depend on the zone form; one node keeps it short.
+        zone: ZoneForm::OneNode,
         ..AdaptiveSettings::default()
     };
     let model =

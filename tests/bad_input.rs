@@ -668,6 +668,21 @@ fn unknown_options_and_bad_values_exit_with_2() {
             &["unknown controller `fuzzy`"],
         ),
         (
+            "paper_comparison",
+            &["--mhe-pp", "mass=10"],
+            &["--mhe-pp", "`mass` is not a parameter group"],
+        ),
+        (
+            "paper_comparison",
+            &["--mhe-pp", "c=-3"],
+            &["--mhe-pp", "`-3` is not a weight"],
+        ),
+        (
+            "paper_comparison",
+            &["--mhe-pp", "c"],
+            &["--mhe-pp", "`c` is not GROUP=W"],
+        ),
+        (
             "identify",
             &["--bogus", "1"],
             &["unexpected argument '--bogus'"],

@@ -16,7 +16,7 @@ use lbmpc::experiment::{
 };
 use lbmpc::identification::reference_params;
 use lbmpc::mhe::{MheDefences, MheSettings};
-use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm};
+use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
 use lbmpc::mpc::MpcSettings;
 use lbmpc::plant::Simulator;
 use lbmpc::site::Site;
@@ -49,6 +49,8 @@ impl PreControl for ReferenceHandoff {
         };
         let settings = AdaptiveSettings {
             mhe: settings,
+            // The model above: the defences' mechanics do not depend on the zone form.
+            zone: ZoneForm::OneNode,
             ..AdaptiveSettings::default()
         };
         let ctl = AdaptiveController::from_parts(model, settings, p0, span.seed)

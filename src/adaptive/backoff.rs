@@ -41,6 +41,13 @@ pub struct EarnedBackoff {
     pub max_step: Option<usize>,
 }
 
+impl EarnedBackoff {
+    /// The step whose errors node l's back-off is taken from: l, or `max_step` past it.
+    pub fn step_for(&self, l: usize) -> usize {
+        self.max_step.map_or(l, |m| l.min(m))
+    }
+}
+
 impl Default for EarnedBackoff {
     fn default() -> Self {
         Self {
@@ -217,7 +224,7 @@ impl PredictionErrors {
         n_zones: usize,
         fallback_k: f64,
     ) -> (f64, f64) {
-        let l = rule.max_step.map_or(l, |m| l.min(m));
+        let l = rule.step_for(l);
         let Some(errors) = self.errors.get(l.wrapping_sub(1)) else {
             return (fallback_k, fallback_k);
         };

@@ -56,7 +56,7 @@ use crate::excitation::{ExcitationError, Multisine};
 use crate::identification::{offline_fit, BmsLog, IdentificationError, OfflineFit};
 use crate::mhe::{DefenceCounts, MheError, MheEstimate, MovingHorizonEstimator};
 use crate::model::learned::Measured;
-use crate::model::{LearnedModel, LearnedModelSpec};
+use crate::model::{LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
 use crate::mpc::{
     narrow_band, EconomicMpc, InputSource, MpcError, MpcForecast, MpcInput, MpcSettings, MpcStep,
 };
@@ -145,6 +145,18 @@ pub enum AdaptiveError {
     /// The RBC refused its input.
     #[error(transparent)]
     Rbc(#[from] crate::controller::RbcError),
+    /// The settings name another map or zone form than the model given with them.
+    #[error("the settings say form `{settings_form}` with zone `{settings_zone}`, the model is `{model_form}` with `{model_zone}`")]
+    ModelMismatch {
+        /// `AdaptiveSettings::form`.
+        settings_form: MapForm,
+        /// `AdaptiveSettings::zone`.
+        settings_zone: ZoneForm,
+        /// The model's map form.
+        model_form: MapForm,
+        /// The model's zone form.
+        model_zone: ZoneForm,
+    },
     /// The state file could not be read or written.
     #[error("adaptive state {path}: {message}")]
     State {
@@ -228,13 +240,23 @@ impl AdaptiveController {
     }
 
     /// A controller whose parameters start at `p0` (an offline estimate, say); `seed`
-    /// draws the multisine's phases.
+    /// draws the multisine's phases. The settings' form and zone must be the model's (a
+    /// saved state records them).
     pub fn from_parts(
         model: LearnedModel,
         settings: AdaptiveSettings,
         p0: Vec<f64>,
         seed: u64,
     ) -> Result<Self, AdaptiveError> {
+        let spec = model.spec();
+        if (settings.form, settings.zone) != (spec.form, spec.zone) {
+            return Err(AdaptiveError::ModelMismatch {
+                settings_form: settings.form,
+                settings_zone: settings.zone,
+                model_form: spec.form,
+                model_zone: spec.zone,
+            });
+        }
         let mhe = MovingHorizonEstimator::new(model.clone(), settings.mhe.clone(), p0)?;
         let input_range = initial_range(&settings);
         Self::assemble(model, settings, seed, input_range, mhe, 0, None)
@@ -312,6 +334,9 @@ impl AdaptiveController {
     pub fn planned_comfort_c(&self, forecast: &MpcForecast) -> Vec<(f64, f64)> {
         let n = self.model.n_zones();
         let constant = self.settings.mpc.comfort_backoff_k;
+        // One back-off per step whose errors are used (a capped rule shares a few among all
+        // nodes; each costs a sort of the step's errors).
+        let mut by_step: Vec<Option<(f64, f64)>> = vec![None; forecast.comfort_c.len()];
         forecast
             .comfort_c
             .iter()
@@ -320,9 +345,10 @@ impl AdaptiveController {
                 let (b_lo, b_hi) = match &self.settings.backoff {
                     _ if l == 0 => (0.0, 0.0),
                     BackoffRule::Constant => (constant, constant),
-                    BackoffRule::Earned(rule) => {
-                        self.prediction_errors.backoff_k(l, rule, n, constant)
-                    }
+                    BackoffRule::Earned(rule) => *by_step[rule.step_for(l).min(l)]
+                        .get_or_insert_with(|| {
+                            self.prediction_errors.backoff_k(l, rule, n, constant)
+                        }),
                 };
                 narrow_band(band, b_lo, b_hi)
             })

@@ -16,7 +16,7 @@ pub struct AdaptiveSettings {
     /// The learned model's map form.
     pub form: MapForm,
     /// The learned model's zone form (absent in states saved before it: one-node).
-    #[serde(default)]
+    #[serde(default = "ZoneForm::absent_in_file")]
     pub zone: ZoneForm,
     /// The estimator.
     pub mhe: MheSettings,
@@ -35,7 +35,7 @@ impl Default for AdaptiveSettings {
     fn default() -> Self {
         Self {
             form: MapForm::Bounded,
-            zone: ZoneForm::OneNode,
+            zone: ZoneForm::default(),
             mhe: MheSettings::default(),
             mpc: MpcSettings {
                 comfort_backoff_k: MpcSettings::LEARNED_COMFORT_BACKOFF_K,

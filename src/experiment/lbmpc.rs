@@ -139,7 +139,7 @@ impl Default for MheIdentification {
     fn default() -> Self {
         Self {
             form: MapForm::Bounded,
-            zone: ZoneForm::OneNode,
+            zone: ZoneForm::default(),
             settings: MheSettings::default(),
             excitation: MultisineSettings::default(),
             offline: None,

@@ -100,6 +100,19 @@ impl GroupValues {
         }
     }
 
+    /// The value of a group, to set.
+    pub fn get_mut(&mut self, g: ParamGroup) -> &mut f64 {
+        match g {
+            ParamGroup::Capacitance => &mut self.capacitance,
+            ParamGroup::Conductance => &mut self.conductance,
+            ParamGroup::Aperture => &mut self.aperture,
+            ParamGroup::Network => &mut self.network,
+            ParamGroup::MassCapacitance => &mut self.mass_capacitance,
+            ParamGroup::MassCoupling => &mut self.mass_coupling,
+            ParamGroup::GainShare => &mut self.gain_share,
+        }
+    }
+
     pub(super) fn values(&self) -> [f64; 7] {
         [
             self.capacitance,

@@ -94,12 +94,15 @@ impl Default for MheSettings {
                 t_sc: 200.0,
                 t_sh: 4.0,
             },
+            // C, A and C_m at 100, not 1 (docs/design.md §7.5): at 1 they wandered over
+            // orders of magnitude in every quiet night (a zone's C from 4 to 500 MJ/K in
+            // hours), and the MPC pre-cooled for the model of the moment.
             pp: GroupValues {
-                capacitance: 1.0,
+                capacitance: 100.0,
                 conductance: 100.0,
-                aperture: 1.0,
+                aperture: 100.0,
                 network: 100.0,
-                mass_capacitance: 1.0,
+                mass_capacitance: 100.0,
                 mass_coupling: 100.0,
                 gain_share: 1.0,
             },

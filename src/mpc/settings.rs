@@ -215,11 +215,12 @@ impl MpcSettings {
         )
     }
 
-    /// Comfort back-off for an MPC on a learned (identified) model, K. Measured on Miami,
-    /// 5-6 June after 4 identification days, seed 1: b = 0.4 took LBMPC's discomfort from
-    /// 0.233 to 0.000 K·h/zone (max violation 0.421 → 0.007 K) for 3.3 % more energy
-    /// (1590.2 → 1642.9 kWh); see the README.
-    pub const LEARNED_COMFORT_BACKOFF_K: f64 = 0.4;
+    /// Comfort back-off for an MPC on a learned (identified) model, K: a margin for the
+    /// model's error (docs/design.md §8.3). 0.2, not 0.4, since the MHE holds its
+    /// capacitances through quiet nights (§7.5): with 0.4 LBMPC had no discomfort at all
+    /// and used 4.4-4.5 % more than EXMPC, with 0.2 2.4 % more for a discomfort of
+    /// 0.001-0.005 K·h/zone (two-node, the Miami and the embedded week).
+    pub const LEARNED_COMFORT_BACKOFF_K: f64 = 0.2;
 
     /// The defaults for the learned model (LBMPC): warm starts repaired by re-simulation
     /// (it does not help EXMPC). The experiment's LBMPC uses them

@@ -5,8 +5,9 @@ use super::{LearnedModelSpec, MapForm, ZoneForm};
 use crate::building::Building;
 
 impl LearnedModelSpec {
-    /// A spec for `building` with the given map form and the other defaults. The edge order
-    /// (and so the order of the partition U's in p) is the building's adjacency order.
+    /// A spec for `building` with the given map form, one node per zone (the paper's zone)
+    /// and the other defaults. The edge order (and so the order of the partition U's in p)
+    /// is the building's adjacency order.
     pub fn from_building(building: &Building, form: MapForm) -> LearnedModelSpec {
         Self::from_building_with(building, form, ZoneForm::OneNode)
     }

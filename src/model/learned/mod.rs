@@ -102,10 +102,11 @@ impl std::str::FromStr for MapForm {
 #[serde(rename_all = "kebab-case")]
 pub enum ZoneForm {
     /// The paper's zone: one node (air with furniture) per zone, solar input GHI.
-    #[default]
     OneNode,
     /// Air plus an unmeasured thermal-mass node per zone (C_m, U_am, A_m and f_q fitted),
-    /// solar input the zone's facade irradiance.
+    /// solar input the zone's facade irradiance. The default: closer to EXMPC in closed
+    /// loop and a converging identification (docs/design.md §5.6).
+    #[default]
     TwoNode,
 }
 
@@ -119,6 +120,13 @@ impl ZoneForm {
             ZoneForm::OneNode => "one-node",
             ZoneForm::TwoNode => "two-node",
         }
+    }
+
+    /// The form of a file written before the zone form was recorded (one node, which was
+    /// all there was): serde's value for the absent field, which must not follow
+    /// [`ZoneForm::default`].
+    pub fn absent_in_file() -> ZoneForm {
+        ZoneForm::OneNode
     }
 
     /// Whether each zone has a mass node.
@@ -194,8 +202,8 @@ pub struct LearnedModelSpec {
     /// Rated reheat temperature rise ΔT_h of the `Bounded` form, K.
     #[serde(default = "default_delta_t_h_k")]
     pub delta_t_h_k: f64,
-    /// Thermal nodes per zone.
-    #[serde(default)]
+    /// Thermal nodes per zone (absent in older files: one node).
+    #[serde(default = "ZoneForm::absent_in_file")]
     pub zone: ZoneForm,
     /// Floor area per zone, m²: scales the two-node zone's mass parameters (their random
     /// start and U_am's lower bound); required for `TwoNode`, unused by `OneNode`.
@@ -204,7 +212,9 @@ pub struct LearnedModelSpec {
 }
 
 impl LearnedModelSpec {
-    /// A spec with the default form (`Bounded`), hold (first order), 3 neurons, ΔT_h = 25 K.
+    /// A spec with the default form (`Bounded`), hold (first order), 3 neurons, ΔT_h = 25 K
+    /// and one node per zone (the two-node zone needs floor areas, which
+    /// [`from_building_with`](Self::from_building_with) copies).
     pub fn new(
         n_zones: usize,
         edges: Vec<(usize, usize)>,
@@ -220,7 +230,7 @@ impl LearnedModelSpec {
             hold: SupplyHold::default(),
             hidden: default_hidden(),
             delta_t_h_k: default_delta_t_h_k(),
-            zone: ZoneForm::default(),
+            zone: ZoneForm::OneNode,
             floor_areas_m2: Vec::new(),
         }
     }
