@@ -345,10 +345,11 @@ impl AdaptiveController {
                 let (b_lo, b_hi) = match &self.settings.backoff {
                     _ if l == 0 => (0.0, 0.0),
                     BackoffRule::Constant => (constant, constant),
-                    BackoffRule::Earned(rule) => *by_step[rule.step_for(l).min(l)]
-                        .get_or_insert_with(|| {
+                    BackoffRule::Earned(rule) => {
+                        *by_step[rule.step_for(l)].get_or_insert_with(|| {
                             self.prediction_errors.backoff_k(l, rule, n, constant)
-                        }),
+                        })
+                    }
                 };
                 narrow_band(band, b_lo, b_hi)
             })
