@@ -36,7 +36,7 @@ use lbmpc::identification::{
     IdentificationConfig, IdentificationPlant, LearnedPlant,
 };
 use lbmpc::mhe::{MheSettings, MovingHorizonEstimator};
-use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
+use lbmpc::model::{CoolingInput, LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
 use lbmpc::plant::SimulatorConfig;
 use lbmpc::site::Site;
 use lbmpc::weather::{Calendar, Weather};
@@ -52,6 +52,11 @@ struct Cli {
     /// thermal mass, facade irradiance) or one-node (the paper's).
     #[arg(long, default_value_t = ZoneForm::default())]
     zone: ZoneForm,
+    /// What the cooling network sees of the setpoint (docs/design.md §5.4): setpoint
+    /// (default, T_cs itself, the paper's) or capped-setpoint (smin(T_cs, T_mix): every
+    /// setpoint above the mixed air means coil off; pair it with LBMPC's T_cs tie-break).
+    #[arg(long, default_value_t = CoolingInput::default())]
+    cooling_input: CoolingInput,
     /// The T_cs range of the excitation (docs/design.md §10.1): wide (default, 11-30 °C) or
     /// paper (11-24 °C).
     #[arg(long, default_value_t = ExcitationRange::Wide)]
@@ -189,6 +194,7 @@ fn month_day(v: &str) -> Result<MonthDay, String> {
 struct Args {
     form: MapForm,
     zone: ZoneForm,
+    cooling_input: CoolingInput,
     excitation: ExcitationRange,
     days: f64,
     seed: u64,
@@ -240,6 +246,7 @@ impl TryFrom<Cli> for Args {
         Ok(Self {
             form: c.form,
             zone: c.zone,
+            cooling_input: c.cooling_input,
             excitation: c.excitation,
             days: c.days,
             seed: c.seed,
@@ -264,9 +271,10 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
     let building = Building::office5();
     // The learned model's disturbances at any time, for the offline fit's replays.
     let site = Site::new(weather.clone(), building.clone())?;
-    let model = LearnedModel::new(LearnedModelSpec::from_building_with(
-        &building, a.form, a.zone,
-    ))?;
+    let model = LearnedModel::new(
+        LearnedModelSpec::from_building_with(&building, a.form, a.zone)
+            .with_cooling_input(a.cooling_input),
+    )?;
     let dt_s = a.settings.dt_s;
     let t_start = Calendar::t_s_of_date(a.start.0, a.start.1).ok_or("bad --start date")?;
     let warm_samples = (a.warmup_hours * 3600.0 / dt_s).round() as usize;
@@ -277,9 +285,10 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
         a.excitation.settings(),
     )?;
     println!(
-        "identify: form {:?}, zone {}, excitation {}, {} days from {:02}-{:02}, parameter seed {}, plant seed {}, excitation seed {}, weather {}{}",
+        "identify: form {:?}, zone {}, cooling input {}, excitation {}, {} days from {:02}-{:02}, parameter seed {}, plant seed {}, excitation seed {}, weather {}{}",
         a.form,
         a.zone,
+        a.cooling_input,
         a.excitation,
         a.days,
         a.start.0,

@@ -56,7 +56,7 @@ use lbmpc::experiment::{
 use lbmpc::identification::BmsLog;
 use lbmpc::mhe::{MheDefences, MheSettings};
 use lbmpc::model::learned::ParamGroup;
-use lbmpc::model::{MapForm, ZoneForm};
+use lbmpc::model::{CoolingInput, MapForm, ZoneForm};
 use lbmpc::mpc::MpcSettings;
 use lbmpc::nlp::LinearSolver;
 
@@ -97,13 +97,17 @@ struct Args {
     #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
     every: u64,
     /// LBMPC's comfort back-off: K (it plans for the band narrowed by this on each side;
-    /// default 0.2), or `earned` (per horizon step and side, the 90 % quantile of its own
+    /// default 0.1), or `earned` (per horizon step and side, the 90 % quantile of its own
     /// plans' zone-prediction errors over the last day, the constant until it knows enough;
     /// docs/design.md §10.4), `earned:Q` (the same at quantile Q) or `earned:Q:S` (nodes
     /// past step S take step S's errors; `earned:0.9:1` is one back-off from the one-step
     /// errors).
     #[arg(long, value_name = "K|earned[:Q[:S]]")]
     lbmpc_backoff: Option<BackoffChoice>,
+    /// LBMPC's tie-break weight toward a high cooling setpoint, kWh per K per interval
+    /// (`MpcSettings::t_cs_tiebreak_kwh_per_k`; docs/design.md §8.3).
+    #[arg(long, value_name = "W", value_parser = parse_non_negative)]
+    lbmpc_tcs_tiebreak: Option<f64>,
     /// Only redraw the figures from the results already in --out (no simulation).
     #[arg(long)]
     plot_only: bool,
@@ -170,6 +174,11 @@ struct Args {
     /// thermal mass, facade irradiance) or one-node (the paper's).
     #[arg(long, default_value_t = ZoneForm::default())]
     zone: ZoneForm,
+    /// What the cooling network sees of the setpoint (docs/design.md §5.4): setpoint
+    /// (default, T_cs itself, the paper's) or capped-setpoint (smin(T_cs, T_mix): every
+    /// setpoint above the mixed air means coil off; pair it with LBMPC's T_cs tie-break).
+    #[arg(long, default_value_t = CoolingInput::default())]
+    cooling_input: CoolingInput,
     /// The identification's T_cs excitation (docs/design.md §10.1), which is also LBMPC's
     /// T_cs range: wide (default, 11-30 °C, the MPC's whole range) or paper (11-24 °C).
     #[arg(long, default_value_t = ExcitationRange::Wide)]
@@ -511,6 +520,13 @@ fn parse_seconds(s: &str) -> Result<f64, String> {
     }
 }
 
+fn parse_non_negative(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("`{s}` is not a finite number >= 0")),
+    }
+}
+
 fn parse_month_day(s: &str) -> Result<MonthDay, String> {
     s.parse::<MonthDay>().map_err(|e| e.to_string())
 }
@@ -582,11 +598,17 @@ fn main() -> ExitCode {
         progress,
         ..ExperimentHooks::default()
     };
-    if let Some(b) = args.lbmpc_backoff {
+    if args.lbmpc_backoff.is_some() || args.lbmpc_tcs_tiebreak.is_some() {
         let defaults = LbmpcController::default_settings();
-        let (rule, k) = b.rule_and_k(defaults.comfort_backoff_k);
+        let (rule, k) = args
+            .lbmpc_backoff
+            .unwrap_or(BackoffChoice::Constant(defaults.comfort_backoff_k))
+            .rule_and_k(defaults.comfort_backoff_k);
         let settings = MpcSettings {
             comfort_backoff_k: k,
+            t_cs_tiebreak_kwh_per_k: args
+                .lbmpc_tcs_tiebreak
+                .unwrap_or(defaults.t_cs_tiebreak_kwh_per_k),
             ..defaults
         };
         hooks.registry.register_using_handoff(
@@ -635,6 +657,7 @@ fn main() -> ExitCode {
     hooks.identification = Some(Box::new(MheIdentification {
         form,
         zone: args.zone,
+        cooling_input: args.cooling_input,
         settings: {
             let mut mhe = MheSettings {
                 defences,

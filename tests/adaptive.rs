@@ -10,7 +10,7 @@ use lbmpc::adaptive::{
 use lbmpc::building::Building;
 use lbmpc::experiment::bms_sample;
 use lbmpc::mhe::{MheDefences, MheSettings};
-use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
+use lbmpc::model::{CoolingInput, LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
 use lbmpc::mpc::{InputSource, MpcSettings};
 use lbmpc::plant::{Simulator, SimulatorConfig};
 use lbmpc::site::{Forecast, Site};
@@ -238,6 +238,28 @@ fn bad_input_to_the_controller_is_a_clear_error() {
         "{e}"
     );
     assert!(e.to_string().contains("`one-node`"), "{e}");
+
+    // So are settings that name another cooling input than the model's.
+    let capped = LearnedModel::new(
+        LearnedModelSpec::from_building_with(&building, MapForm::Bounded, ZoneForm::TwoNode)
+            .with_cooling_input(CoolingInput::CappedSetpoint),
+    )
+    .unwrap();
+    let p0 = capped.random_params(1);
+    let e = AdaptiveController::from_parts(capped, AdaptiveSettings::default(), p0, 1)
+        .err()
+        .unwrap();
+    assert!(
+        matches!(
+            e,
+            AdaptiveError::CoolingInputMismatch {
+                settings: CoolingInput::Setpoint,
+                model: CoolingInput::CappedSetpoint,
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("`capped-setpoint`"), "{e}");
 }
 
 /// The RBC's reheat switches are part of the saved state: a zone that engaged its reheat

@@ -683,6 +683,24 @@ fn unknown_options_and_bad_values_exit_with_2() {
             &["--mhe-pp", "`c` is not GROUP=W"],
         ),
         (
+            "paper_comparison",
+            &["--lbmpc-tcs-tiebreak=-0.01"],
+            &[
+                "--lbmpc-tcs-tiebreak",
+                "`-0.01` is not a finite number >= 0",
+            ],
+        ),
+        (
+            "paper_comparison",
+            &["--cooling-input", "capped"],
+            &["--cooling-input", "unknown cooling input `capped`"],
+        ),
+        (
+            "identify",
+            &["--cooling-input", "raw"],
+            &["--cooling-input", "unknown cooling input `raw`"],
+        ),
+        (
             "identify",
             &["--bogus", "1"],
             &["unexpected argument '--bogus'"],

@@ -5,7 +5,10 @@
 use lbmpc::model::check::{check_smooth_map, MapCheck};
 use lbmpc::model::learned::{LearnedModelError, ParamGroup, SimulationError, C_PA_J_PER_KG_K};
 use lbmpc::model::mlp::MlpError;
-use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, Mlp, SmoothMap, SupplyHold, ZoneForm};
+use lbmpc::model::{
+    CoolingInput, LearnedModel, LearnedModelSpec, MapForm, Mlp, SmoothMap, SupplyHold, ZoneForm,
+    CAPPED_SETPOINT_WIDTH_K,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -27,6 +30,19 @@ fn office5(form: MapForm, hold: SupplyHold) -> LearnedModel {
     spec.form = form;
     spec.hold = hold;
     LearnedModel::new(spec).unwrap()
+}
+
+/// office5 with the given cooling-network input.
+fn office5_input(form: MapForm, input: CoolingInput) -> LearnedModel {
+    let mut spec = office5(form, SupplyHold::FirstOrder).spec().clone();
+    spec.cooling_input = input;
+    LearnedModel::new(spec).unwrap()
+}
+
+/// smin_w(a, b) = b − w ln(1 + e^((b − a)/w)), written out.
+fn soft_min(a: f64, b: f64) -> f64 {
+    let w = CAPPED_SETPOINT_WIDTH_K;
+    b - w * (1.0 + ((b - a) / w).exp()).ln()
 }
 
 /// office5 with the two-node zone (floor areas of the built-in building).
@@ -543,7 +559,12 @@ fn discrete_maps_match_the_section5_table() {
         let t_mix = 0.3 * d[0] + 0.7 * t_ret;
         let (t_sc, t_cs) = (z[n], z[2 * n + 1]);
         let cool = Mlp::new(3, 3).unwrap();
-        let net_c = cool.value(&[t_mix, t_sc, t_cs], &p[l.cooling_net..l.cooling_net + 16]);
+        // The default input is the setpoint itself (the capped one: below).
+        let setpoint = t_cs;
+        let net_c = cool.value(
+            &[t_mix, t_sc, setpoint],
+            &p[l.cooling_net..l.cooling_net + 16],
+        );
         let sc_next = match form {
             MapForm::Bounded => t_sc + 10.0 * net_c,
             _ => 20.0 + 10.0 * net_c,
@@ -573,22 +594,110 @@ fn discrete_maps_match_the_section5_table() {
 }
 
 #[test]
+fn the_capped_setpoint_enters_the_cooling_net_as_a_soft_minimum() {
+    let mut rng = ChaCha8Rng::seed_from_u64(18);
+    let n = 5;
+    let m = office5_input(MapForm::Bounded, CoolingInput::CappedSetpoint);
+    let l = *m.layout();
+    let cool = Mlp::new(3, 3).unwrap();
+    for trial in 0..4 {
+        let p = m.random_params(30 + trial);
+        let mut z = discrete_point(&m, &mut rng, &p);
+        let d = disturbance(&mut rng, n);
+        set_setpoint_above_mix(&mut z, &d, [-1.0, -0.1, 0.2, 2.0][trial as usize]);
+        let mut y = vec![0.0; n + 1];
+        m.discrete().eval(&z, &d, &mut y);
+        let m_tot: f64 = FLOWS.iter().sum();
+        let t_ret: f64 = (0..n).map(|i| FLOWS[i] * z[i]).sum::<f64>() / m_tot;
+        let t_mix = 0.3 * d[0] + 0.7 * t_ret;
+        let (t_sc, t_cs) = (z[n], z[2 * n + 1]);
+        let w = &p[l.cooling_net..l.cooling_net + 16];
+        let expected = t_sc + 10.0 * cool.value(&[t_mix, t_sc, soft_min(t_cs, t_mix)], w);
+        assert!((y[0] - expected).abs() < 1e-12, "{} vs {expected}", y[0]);
+    }
+}
+
+#[test]
 fn discrete_derivatives_match_finite_differences() {
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     for form in [MapForm::Paper, MapForm::ZoneAware, MapForm::Bounded] {
-        let m = office5(form, SupplyHold::FirstOrder);
-        let map = m.discrete();
-        for trial in 0..6 {
-            let p = m.random_params(10 + trial);
-            let z = discrete_point(&m, &mut rng, &p);
-            let d = disturbance(&mut rng, 5);
-            let lambda: Vec<f64> = (0..6).map(|_| rng.random_range(-1.0..1.0)).collect();
-            assert_ok(
-                &format!("discrete {form:?}"),
-                &check_smooth_map(&map, &z, &d, &lambda),
-            );
+        for input in [CoolingInput::Setpoint, CoolingInput::CappedSetpoint] {
+            let m = office5_input(form, input);
+            let map = m.discrete();
+            for trial in 0..6 {
+                let p = m.random_params(10 + trial);
+                let z = discrete_point(&m, &mut rng, &p);
+                let d = disturbance(&mut rng, 5);
+                let lambda: Vec<f64> = (0..6).map(|_| rng.random_range(-1.0..1.0)).collect();
+                assert_ok(
+                    &format!("discrete {form:?} {input:?}"),
+                    &check_smooth_map(&map, &z, &d, &lambda),
+                );
+            }
         }
     }
+}
+
+/// T_cs at T_mix + offset for the discrete point z (office5, r_oa 0.3).
+fn set_setpoint_above_mix(z: &mut [f64], d: &[f64], offset_k: f64) {
+    let n = 5;
+    let m_tot: f64 = FLOWS.iter().sum();
+    let t_ret: f64 = (0..n).map(|i| FLOWS[i] * z[i]).sum::<f64>() / m_tot;
+    z[2 * n + 1] = 0.3 * d[0] + 0.7 * t_ret + offset_k;
+}
+
+#[test]
+fn capped_setpoint_derivatives_hold_across_the_kink() {
+    // Where the soft minimum bends (T_cs within a few widths of T_mix), its own curvature
+    // term carries the Hessian; random points rarely land there.
+    let mut rng = ChaCha8Rng::seed_from_u64(19);
+    let m = office5_input(MapForm::Bounded, CoolingInput::CappedSetpoint);
+    let map = m.discrete();
+    for (trial, offset_k) in [-0.6, -0.2, 0.0, 0.1, 0.4].into_iter().enumerate() {
+        let p = m.random_params(40 + trial as u64);
+        let mut z = discrete_point(&m, &mut rng, &p);
+        let d = disturbance(&mut rng, 5);
+        set_setpoint_above_mix(&mut z, &d, offset_k);
+        let lambda: Vec<f64> = (0..6).map(|_| rng.random_range(-1.0..1.0)).collect();
+        assert_ok(
+            &format!("capped setpoint at T_mix {offset_k:+}"),
+            &check_smooth_map(&map, &z, &d, &lambda),
+        );
+    }
+}
+
+#[test]
+fn a_capped_setpoint_above_the_mixed_air_leaves_the_coil_map_flat() {
+    // Every setpoint above the entering air means "coil off": T_sc,k+1 at T_cs = T_mix + 3
+    // and at T_mix + 10 agree, while the uncapped network may tell them apart.
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let capped = office5_input(MapForm::Bounded, CoolingInput::CappedSetpoint);
+    let raw = office5(MapForm::Bounded, SupplyHold::FirstOrder);
+    assert_eq!(raw.spec().cooling_input, CoolingInput::Setpoint);
+    let mut raw_spread: f64 = 0.0;
+    for trial in 0..8 {
+        let p = capped.random_params(60 + trial);
+        let mut z = discrete_point(&capped, &mut rng, &p);
+        let d = disturbance(&mut rng, 5);
+        let next_sc = |m: &LearnedModel, z: &[f64]| {
+            let mut y = vec![0.0; 6];
+            m.discrete().eval(z, &d, &mut y);
+            y[0]
+        };
+        set_setpoint_above_mix(&mut z, &d, 3.0);
+        let (c3, r3) = (next_sc(&capped, &z), next_sc(&raw, &z));
+        set_setpoint_above_mix(&mut z, &d, 10.0);
+        let (c10, r10) = (next_sc(&capped, &z), next_sc(&raw, &z));
+        assert!(
+            (c3 - c10).abs() < 1e-3,
+            "capped: {c3} at +3 K, {c10} at +10 K"
+        );
+        raw_spread = raw_spread.max((r3 - r10).abs());
+        // Below the mixed air the cap is (nearly) the setpoint itself.
+        set_setpoint_above_mix(&mut z, &d, -3.0);
+        assert!((next_sc(&capped, &z) - next_sc(&raw, &z)).abs() < 1e-2);
+    }
+    assert!(raw_spread > 0.05, "the raw map was flat too: {raw_spread}");
 }
 
 #[test]

@@ -56,7 +56,7 @@ use crate::excitation::{ExcitationError, Multisine};
 use crate::identification::{offline_fit, BmsLog, IdentificationError, OfflineFit};
 use crate::mhe::{DefenceCounts, MheError, MheEstimate, MovingHorizonEstimator};
 use crate::model::learned::Measured;
-use crate::model::{LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
+use crate::model::{CoolingInput, LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
 use crate::mpc::{
     narrow_band, EconomicMpc, InputSource, MpcError, MpcForecast, MpcInput, MpcSettings, MpcStep,
 };
@@ -157,6 +157,14 @@ pub enum AdaptiveError {
         /// The model's zone form.
         model_zone: ZoneForm,
     },
+    /// The settings name another cooling-network input than the model given with them.
+    #[error("the settings say cooling input `{settings}`, the model has `{model}`")]
+    CoolingInputMismatch {
+        /// `AdaptiveSettings::cooling_input`.
+        settings: CoolingInput,
+        /// The model's.
+        model: CoolingInput,
+    },
     /// The state file could not be read or written.
     #[error("adaptive state {path}: {message}")]
     State {
@@ -202,11 +210,10 @@ impl AdaptiveController {
         settings: AdaptiveSettings,
         seed: u64,
     ) -> Result<Self, AdaptiveError> {
-        let model = LearnedModel::new(LearnedModelSpec::from_building_with(
-            building,
-            settings.form,
-            settings.zone,
-        ))?;
+        let model = LearnedModel::new(
+            LearnedModelSpec::from_building_with(building, settings.form, settings.zone)
+                .with_cooling_input(settings.cooling_input),
+        )?;
         let p0 = model.random_params(seed);
         Self::from_parts(model, settings, p0, seed)
     }
@@ -221,11 +228,10 @@ impl AdaptiveController {
         offline: &OfflineStart,
         disturbance: &dyn Fn(f64) -> Vec<f64>,
     ) -> Result<(Self, OfflineFit), AdaptiveError> {
-        let model = LearnedModel::new(LearnedModelSpec::from_building_with(
-            building,
-            settings.form,
-            settings.zone,
-        ))?;
+        let model = LearnedModel::new(
+            LearnedModelSpec::from_building_with(building, settings.form, settings.zone)
+                .with_cooling_input(settings.cooling_input),
+        )?;
         let p0 = model.random_params(seed);
         let fit = offline_fit(
             &model,
@@ -255,6 +261,12 @@ impl AdaptiveController {
                 settings_zone: settings.zone,
                 model_form: spec.form,
                 model_zone: spec.zone,
+            });
+        }
+        if settings.cooling_input != spec.cooling_input {
+            return Err(AdaptiveError::CoolingInputMismatch {
+                settings: settings.cooling_input,
+                model: spec.cooling_input,
             });
         }
         let mhe = MovingHorizonEstimator::new(model.clone(), settings.mhe.clone(), p0)?;

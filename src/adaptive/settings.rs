@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::excitation::MultisineSettings;
 use crate::mhe::MheSettings;
-use crate::model::{MapForm, ZoneForm};
+use crate::model::{CoolingInput, MapForm, ZoneForm};
 use crate::mpc::MpcSettings;
 
 use super::BackoffRule;
@@ -18,6 +18,9 @@ pub struct AdaptiveSettings {
     /// The learned model's zone form (absent in states saved before it: one-node).
     #[serde(default = "ZoneForm::absent_in_file")]
     pub zone: ZoneForm,
+    /// The cooling network's setpoint input (absent in older states: the setpoint itself).
+    #[serde(default)]
+    pub cooling_input: CoolingInput,
     /// The estimator.
     pub mhe: MheSettings,
     /// The economic MPC. Its input bounds are narrowed to the identification's trust
@@ -36,6 +39,7 @@ impl Default for AdaptiveSettings {
         Self {
             form: MapForm::Bounded,
             zone: ZoneForm::default(),
+            cooling_input: CoolingInput::default(),
             mhe: MheSettings::default(),
             mpc: MpcSettings {
                 comfort_backoff_k: MpcSettings::LEARNED_COMFORT_BACKOFF_K,

@@ -18,7 +18,7 @@ use crate::adaptive::{
 use crate::excitation::MultisineSettings;
 use crate::identification::{IdentificationConfig, IdentificationScorer, ScoredSample};
 use crate::mhe::{DefenceCounts, MheEstimate, MheSettings};
-use crate::model::{MapForm, ZoneForm};
+use crate::model::{CoolingInput, MapForm, ZoneForm};
 use crate::mpc::{ModelKind, MpcInput, MpcSettings};
 use crate::plant::{PlantMeasurement, Simulator};
 
@@ -126,6 +126,8 @@ pub struct MheIdentification {
     pub form: MapForm,
     /// The learned model's zone form.
     pub zone: ZoneForm,
+    /// The cooling network's setpoint input (docs/design.md §5.4).
+    pub cooling_input: CoolingInput,
     /// MHE settings.
     pub settings: MheSettings,
     /// The multisine of the phase (its T_cs range is also LBMPC's trust region).
@@ -140,6 +142,7 @@ impl Default for MheIdentification {
         Self {
             form: MapForm::Bounded,
             zone: ZoneForm::default(),
+            cooling_input: CoolingInput::default(),
             settings: MheSettings::default(),
             excitation: MultisineSettings::default(),
             offline: None,
@@ -161,6 +164,7 @@ impl MheIdentification {
         AdaptiveSettings {
             form: self.form,
             zone: self.zone,
+            cooling_input: self.cooling_input,
             mhe: self.settings.clone(),
             mpc: LbmpcController::default_settings(),
             identification: Identification {

@@ -231,6 +231,9 @@ pub struct IdentificationReport {
     /// Zone form identified (absent in reports written before it: one-node).
     #[serde(default)]
     pub zone: crate::model::ZoneForm,
+    /// The cooling network's setpoint input (absent in older reports: the setpoint).
+    #[serde(default)]
+    pub cooling_input: crate::model::CoolingInput,
     /// Samples run.
     pub samples: usize,
     /// Prediction horizon H.

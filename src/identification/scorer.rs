@@ -170,6 +170,7 @@ impl IdentificationScorer {
         let report = IdentificationReport {
             form: self.model.spec().form,
             zone: self.model.spec().zone,
+            cooling_input: self.model.spec().cooling_input,
             samples: self.k,
             prediction_horizon: c.prediction_horizon,
             convergence_threshold_k: c.convergence_threshold_k,

@@ -23,6 +23,15 @@ pub trait HvacModel: CollocationModel + Send + Sync {
     fn reheat_at_least_cooling(&self) -> bool {
         false
     }
+
+    /// m_tot c_pa in W/K when the model's T_sc may settle above T_mix where its coil is
+    /// off, on a plateau no input reaches (the learned model with the capped setpoint,
+    /// docs/design.md §5.4): the MPC then prices T_sc − T_mix > 0 at this rate instead of
+    /// forbidding it, i.e. its coil energy is m_tot c_pa max(T_mix − T_sc, 0) (§8.1).
+    /// `None`: T_sc ≤ T_mix is a hard limit.
+    fn soft_mix_limit_w_per_k(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// Indices into the output vector of an [`HvacModel`] with n zones.

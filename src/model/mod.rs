@@ -8,7 +8,8 @@ pub mod mlp;
 
 pub use hvac::{HvacModel, HvacOutputs};
 pub use learned::{
-    LearnedModel, LearnedModelSpec, MapForm, SupplyHold, UnknownMapForm, UnknownZoneForm, ZoneForm,
+    CoolingInput, LearnedModel, LearnedModelSpec, MapForm, SupplyHold, UnknownCoolingInput,
+    UnknownMapForm, UnknownZoneForm, ZoneForm, CAPPED_SETPOINT_WIDTH_K,
 };
 pub use map::SmoothMap;
 pub use mlp::Mlp;

@@ -1,11 +1,14 @@
 //! The economic MPC's NLP over the generic transcription (docs/design.md §8).
 //!
 //! min Σ_{l=1..N} (P_c,l + P_h,l)·Δt/3.6e6 + Σ_{l=0..N−1} R‖u_l − u_{l−1}‖² + ρ Σ (s⁻ + s⁺)
+//!     [+ w Σ_{l=0..N−1} (T_cs,hi − T_cs,l), the optional tie-break]
+//!     [+ Σ_{l=1..N} m_tot c_pa s_mix,l·Δt/3.6e6 with T_sc − T_mix ≤ s_mix, s_mix ≥ 0, for a
+//!      model whose coil-off plateau may sit above T_mix (`soft_mix_limit_w_per_k`)]
 //! s.t. the model, T_heat − s⁻ ≤ T_z ≤ T_cool + s⁺, T_sc,min ≤ T_sc ≤ T_sc^u(t_l),
-//! T_sc ≤ T_sh,i ≤ T_sh,max, T_sc ≤ T_mix at nodes 1..N, and the input bounds. Limits on
-//! an output that is a state are variable bounds (no row), and T_sc ≤ T_sh,i is left out
-//! for a model that keeps it by construction (the learned model's bounded form): the same
-//! NLP with fewer KKT rows.
+//! T_sc ≤ T_sh,i ≤ T_sh,max, T_sc ≤ T_mix (or priced, above) at nodes 1..N, and the input
+//! bounds. Limits on an output that is a state are variable bounds (no row), and
+//! T_sc ≤ T_sh,i is left out for a model that keeps it by construction (the learned
+//! model's bounded form): the same NLP with fewer KKT rows.
 
 use super::MpcSettings;
 use crate::model::{HvacModel, HvacOutputs};
@@ -114,7 +117,17 @@ impl MpcProblem {
                     OutputLimit::Row(r)
                 }
             });
-            let r_mix = b.add_row(&[], -inf, 0.0, Some((l, "t_mix", 0)));
+            // T_sc − T_mix ≤ 0, or ≤ s priced at m_tot c_pa s Δt (P_c + that = the coil's
+            // energy m_tot c_pa max(T_mix − T_sc, 0)) for a model with a coil-off plateau.
+            let mix_slack: Vec<(Src, f64)> = match model.soft_mix_limit_w_per_k() {
+                Some(mc) => {
+                    let s = b.add_variables(1, 0.0, inf, Some((l, "mix_slack")));
+                    b.add_objective_linear(Src::Var(s.start), mc * energy_coef);
+                    vec![(Src::Var(s.start), -1.0)]
+                }
+                None => Vec::new(),
+            };
+            let r_mix = b.add_row(&mix_slack, -inf, 0.0, Some((l, "t_mix", 0)));
             b.route_to_row(e, HvacOutputs::T_SC, r_mix, 1.0);
             b.route_to_row(e, HvacOutputs::T_MIX, r_mix, -1.0);
             for i in 0..n {
@@ -137,6 +150,10 @@ impl MpcProblem {
         for k in 0..settings.horizon {
             let u_k = b.layout().input(k).to_vec();
             for (i, &u) in u_k.iter().enumerate() {
+                if i == 0 && settings.t_cs_tiebreak_kwh_per_k > 0.0 {
+                    // w (T_cs,hi − T_cs,l) without its constant.
+                    b.add_objective_linear(u, -settings.t_cs_tiebreak_kwh_per_k);
+                }
                 if k == 0 {
                     first_moves.push(b.add_objective_quadratic(&[(u, 1.0)], 0.0, r));
                 } else {

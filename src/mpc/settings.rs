@@ -33,6 +33,12 @@ pub struct MpcSettings {
     /// midpoint.
     #[serde(default)]
     pub comfort_backoff_k: f64,
+    /// Weight w on the cooling setpoint's distance below its upper bound, kWh per K per
+    /// interval: + w Σ_l (T_cs,hi − T_cs,l). A tie-break toward the closed valve where the
+    /// model sees no cost (an idle coil of the plant still leaks in proportion to how near
+    /// T_cs is to T_mix; a learned map cannot resolve that). 0 is docs/design.md §8.
+    #[serde(default)]
+    pub t_cs_tiebreak_kwh_per_k: f64,
     /// Bounds on the cooling-coil setpoint T_cs in °C.
     pub t_cs_bounds_c: (f64, f64),
     /// Bounds on the zone reheat setpoints T_zs,i in °C.
@@ -118,6 +124,7 @@ impl Default for MpcSettings {
             r_kwh_per_k2: 0.05,
             rho_kwh_per_k: 20.0,
             comfort_backoff_k: 0.0,
+            t_cs_tiebreak_kwh_per_k: 0.0,
             t_cs_bounds_c: (11.0, 30.0),
             t_zs_bounds_c: (12.0, 26.0),
             t_sc_min_c: 10.0,
@@ -180,6 +187,7 @@ impl MpcSettings {
             ("r_kwh_per_k2", self.r_kwh_per_k2),
             ("rho_kwh_per_k", self.rho_kwh_per_k),
             ("comfort_backoff_k", self.comfort_backoff_k),
+            ("t_cs_tiebreak_kwh_per_k", self.t_cs_tiebreak_kwh_per_k),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(field, v.to_string(), "must be finite and >= 0".into());
@@ -216,11 +224,12 @@ impl MpcSettings {
     }
 
     /// Comfort back-off for an MPC on a learned (identified) model, K: a margin for the
-    /// model's error (docs/design.md §8.3). 0.2, not 0.4, since the MHE holds its
-    /// capacitances through quiet nights (§7.5): with 0.4 LBMPC had no discomfort at all
-    /// and used 4.4-4.5 % more than EXMPC, with 0.2 2.4 % more for a discomfort of
-    /// 0.001-0.005 K·h/zone (two-node, the Miami and the embedded week).
-    pub const LEARNED_COMFORT_BACKOFF_K: f64 = 0.2;
+    /// model's error (docs/design.md §8.3). Small since the MHE holds its capacitances
+    /// through quiet nights (§7.5): LBMPC over EXMPC with 0.4 / 0.2 / 0.1 K +4.4 / +2.4 /
+    /// +1.3 % on the Miami week and +4.5 / +2.4 / +1.4 % on the embedded one, for a
+    /// discomfort of 0 / 0.001-0.005 / 0.054-0.058 K·h/zone (EXMPC's: 0.16-0.17); with no
+    /// back-off 0.55 (two-node, seed 1).
+    pub const LEARNED_COMFORT_BACKOFF_K: f64 = 0.1;
 
     /// The defaults for the learned model (LBMPC): warm starts repaired by re-simulation
     /// (it does not help EXMPC). The experiment's LBMPC uses them

@@ -2,13 +2,16 @@
 //! the three forms (`paper`, `zone-aware`, `bounded`), explicit in sample-k quantities.
 //!
 //! Every output is an affine part plus terms β·g(net(v)) with g the identity or the
-//! logistic σ, and every network input is affine in z (T_mix,k = r_oa T_amb + Σ a_i T_z,i).
-//! So with v = L z + const the local derivatives are the network's, lifted by L:
-//! ∂y/∂z = β g' Lᵀ∇net and Σ λ ∇²y = Lᵀ (μ ∇²net + ν ∇net ∇netᵀ) L, with
-//! μ = Σ λ_o β g'(net), ν = Σ λ_o β g''(net) over the outputs that use the network.
+//! logistic σ, and every network input is affine in z (T_mix,k = r_oa T_amb + Σ a_i T_z,i)
+//! or the soft minimum of two affine parts (the capped setpoint smin(T_cs, T_mix)). So with
+//! L = ∂v/∂z the local derivatives are the network's, lifted by L:
+//! ∂y/∂z = β g' Lᵀ∇net and Σ λ ∇²y = Lᵀ (μ ∇²net + ν ∇net ∇netᵀ) L + μ Σ_m ∂net/∂v_m ∇²v_m,
+//! with μ = Σ λ_o β g'(net), ν = Σ λ_o β g''(net) over the outputs that use the network.
+//! L is constant for affine inputs; a soft minimum's row is σ∇A + (1 − σ)∇B and its
+//! ∇²v = −σ(1 − σ)/w (∇A − ∇B)(∇A − ∇B)ᵀ, σ = σ((B − A)/w).
 
 use super::pattern::PatternBuilder;
-use super::{LearnedModel, MapForm};
+use super::{CoolingInput, LearnedModel, MapForm, CAPPED_SETPOINT_WIDTH_K};
 use crate::model::mlp::{packed_index, Mlp, MAX_INPUTS, MAX_PACKED, MAX_STACKED};
 use crate::model::SmoothMap;
 
@@ -52,6 +55,75 @@ impl Lift {
             data: None,
         }
     }
+
+    fn value(&self, z: &[f64], c: &[f64]) -> f64 {
+        self.terms.iter().map(|&(i, a)| a * z[i]).sum::<f64>()
+            + self.data.map_or(0.0, |(j, a)| a * c[j])
+    }
+}
+
+/// A network input: affine in z, or smin_w(A, B) = B − w ln(1 + e^((B − A)/w)) of two
+/// affine parts with disjoint variables.
+#[derive(Debug, Clone, PartialEq)]
+enum NetInput {
+    Affine(Lift),
+    SoftMin { a: Lift, b: Lift, width_k: f64 },
+}
+
+/// Which factor of an input's derivative a lifted variable takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Side {
+    /// A weight (factor 1).
+    Weight,
+    /// The affine input itself or a soft minimum's A (factor ∂v/∂A).
+    A,
+    /// A soft minimum's B (factor ∂v/∂B).
+    B,
+}
+
+/// An input's value and local derivatives at (z, c).
+#[derive(Debug, Clone, Copy, Default)]
+struct InputValue {
+    v: f64,
+    dv_da: f64,
+    dv_db: f64,
+    /// ∂²v/∂A² (= ∂²v/∂B² = −∂²v/∂A∂B).
+    curvature: f64,
+}
+
+impl InputValue {
+    fn factor(&self, side: Side) -> f64 {
+        match side {
+            Side::Weight => 1.0,
+            Side::A => self.dv_da,
+            Side::B => self.dv_db,
+        }
+    }
+}
+
+impl NetInput {
+    fn eval(&self, z: &[f64], c: &[f64]) -> InputValue {
+        match self {
+            NetInput::Affine(l) => InputValue {
+                v: l.value(z, c),
+                dv_da: 1.0,
+                dv_db: 0.0,
+                curvature: 0.0,
+            },
+            NetInput::SoftMin { a, b, width_k } => {
+                let (va, vb) = (a.value(z, c), b.value(z, c));
+                let x = (vb - va) / width_k;
+                let softplus = x.max(0.0) + (-x.abs()).exp().ln_1p();
+                let s = Outer::Logistic.eval(x).0;
+                InputValue {
+                    v: vb - width_k * softplus,
+                    dv_da: s,
+                    dv_db: 1.0 - s,
+                    curvature: -s * (1.0 - s) / width_k,
+                }
+            }
+        }
+    }
 }
 
 /// One output's use of a network: y[out] += beta · g(net).
@@ -60,14 +132,14 @@ struct NetTerm {
     out: usize,
     beta: f64,
     outer: Outer,
-    /// (stacked index, Jacobian slot, coefficient of the lift).
-    jac: Vec<(usize, usize, f64)>,
+    /// (stacked index, Jacobian slot, coefficient of the lift, its factor).
+    jac: Vec<(usize, usize, f64, Side)>,
 }
 
 /// A network to place: shape, inputs, first weight, and its (output, β, g) uses.
 struct NetSpec {
     mlp: Mlp,
-    inputs: Vec<Lift>,
+    inputs: Vec<NetInput>,
     w_var: usize,
     outs: Vec<(usize, f64, Outer)>,
 }
@@ -75,21 +147,49 @@ struct NetSpec {
 #[derive(Debug, Clone, PartialEq)]
 struct NetUse {
     mlp: Mlp,
-    inputs: Vec<Lift>,
+    inputs: Vec<NetInput>,
     /// Local index of the first weight (weights are contiguous in z).
     w_var: usize,
     terms: Vec<NetTerm>,
     rank_one: bool,
-    /// (packed stacked index, Hessian slot, coefficient).
-    hess: Vec<(usize, usize, f64)>,
+    /// (packed stacked index, Hessian slot, coefficient, the two factors as (stacked
+    /// index, side)).
+    hess: Vec<HessEntry>,
+    /// (input m, Hessian slot, D_p D_q) of each soft minimum's own curvature, D = ∇A − ∇B.
+    curvature: Vec<(usize, usize, f64)>,
+}
+
+/// One lifted Hessian contribution coef · f_a · f_b · packed[pk].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct HessEntry {
+    pk: usize,
+    slot: usize,
+    coef: f64,
+    fa: (usize, Side),
+    fb: (usize, Side),
 }
 
 impl NetUse {
-    /// The network's inputs at (z, c) into `v`.
-    fn inputs(&self, z: &[f64], c: &[f64], v: &mut [f64; MAX_INPUTS]) {
-        for (vm, lift) in v.iter_mut().zip(&self.inputs) {
-            *vm = lift.terms.iter().map(|&(i, a)| a * z[i]).sum::<f64>()
-                + lift.data.map_or(0.0, |(j, a)| a * c[j]);
+    /// The network's inputs at (z, c) into `v`, their derivatives into `iv`.
+    fn inputs(
+        &self,
+        z: &[f64],
+        c: &[f64],
+        v: &mut [f64; MAX_INPUTS],
+        iv: &mut [InputValue; MAX_INPUTS],
+    ) {
+        for ((vm, ivm), input) in v.iter_mut().zip(iv.iter_mut()).zip(&self.inputs) {
+            *ivm = input.eval(z, c);
+            *vm = ivm.v;
+        }
+    }
+
+    /// The factor of a lifted entry at the current inputs.
+    fn factor(&self, iv: &[InputValue; MAX_INPUTS], (s, side): (usize, Side)) -> f64 {
+        if s < self.mlp.n_inputs() {
+            iv[s].factor(side)
+        } else {
+            1.0
         }
     }
 
@@ -97,13 +197,22 @@ impl NetUse {
         &z[self.w_var..self.w_var + self.mlp.n_params()]
     }
 
-    /// Local (variable, coefficient) list of stacked variable s.
-    fn lift_of(&self, s: usize) -> Vec<(usize, f64)> {
+    /// Local (variable, coefficient, factor) list of stacked variable s.
+    fn lift_of(&self, s: usize) -> Vec<(usize, f64, Side)> {
         let k = self.mlp.n_inputs();
-        if s < k {
-            self.inputs[s].terms.clone()
-        } else {
-            vec![(self.w_var + s - k, 1.0)]
+        let side = |l: &Lift, side: Side| -> Vec<(usize, f64, Side)> {
+            l.terms.iter().map(|&(i, a)| (i, a, side)).collect()
+        };
+        if s >= k {
+            return vec![(self.w_var + s - k, 1.0, Side::Weight)];
+        }
+        match &self.inputs[s] {
+            NetInput::Affine(l) => side(l, Side::A),
+            NetInput::SoftMin { a, b, .. } => {
+                let mut v = side(a, Side::A);
+                v.extend(side(b, Side::B));
+                v
+            }
         }
     }
 }
@@ -153,9 +262,21 @@ impl LearnedDiscrete {
         } else {
             vec![(0, 10.0, Outer::Identity)]
         };
+        let setpoint = match spec.cooling_input {
+            CoolingInput::Setpoint => NetInput::Affine(Lift::var(t_cs)),
+            CoolingInput::CappedSetpoint => NetInput::SoftMin {
+                a: Lift::var(t_cs),
+                b: mix.clone(),
+                width_k: CAPPED_SETPOINT_WIDTH_K,
+            },
+        };
         net_specs.push(NetSpec {
             mlp: *model.cooling_net(),
-            inputs: vec![mix, Lift::var(t_sc), Lift::var(t_cs)],
+            inputs: vec![
+                NetInput::Affine(mix),
+                NetInput::Affine(Lift::var(t_sc)),
+                setpoint,
+            ],
             w_var: p0 + l.cooling_net,
             outs: cooling_outs,
         });
@@ -176,7 +297,7 @@ impl LearnedDiscrete {
             };
             net_specs.push(NetSpec {
                 mlp: *model.reheat_net(),
-                inputs,
+                inputs: inputs.into_iter().map(NetInput::Affine).collect(),
                 w_var: p0 + l.reheat_net(i),
                 outs: vec![term],
             });
@@ -203,12 +324,13 @@ impl LearnedDiscrete {
                 terms: Vec::new(),
                 rank_one: outs.iter().any(|t| t.2 == Outer::Logistic),
                 hess: Vec::new(),
+                curvature: Vec::new(),
             };
             for (out, beta, outer) in outs {
                 let mut entries = Vec::new();
                 for s in 0..mlp.n_stacked() {
-                    for (var, a) in net.lift_of(s) {
-                        entries.push((s, jac.entry(out, var), a));
+                    for (var, a, side) in net.lift_of(s) {
+                        entries.push((s, jac.entry(out, var), a, side));
                     }
                 }
                 net.terms.push(NetTerm {
@@ -227,19 +349,45 @@ impl LearnedDiscrete {
             for (a, b) in stacked_pattern {
                 let (la, lb) = (net.lift_of(a), net.lift_of(b));
                 let pk = packed_index(a, b);
+                let mut push = |p: usize, q: usize, coef: f64, sp: Side, sq: Side| {
+                    net.hess.push(HessEntry {
+                        pk,
+                        slot: hess.lower(p, q),
+                        coef,
+                        fa: (a, sp),
+                        fb: (b, sq),
+                    });
+                };
                 if a == b {
-                    // Diagonal stacked entry: each unordered local pair once.
-                    for (x, &(p, cp)) in la.iter().enumerate() {
-                        for &(q, cq) in &la[..=x] {
-                            net.hess.push((pk, hess.lower(p, q), cp * cq));
+                    // Diagonal stacked entry: each unordered local pair once (a soft
+                    // minimum's two parts have disjoint variables, so pairs are distinct).
+                    for (x, &(p, cp, sp)) in la.iter().enumerate() {
+                        for &(q, cq, sq) in &la[..=x] {
+                            push(p, q, cp * cq, sp, sq);
                         }
                     }
                 } else {
                     // Off-diagonal: (a,b) and (b,a) both land here; twice on a shared diagonal.
-                    for &(p, cp) in &la {
-                        for &(q, cq) in &lb {
+                    for &(p, cp, sp) in &la {
+                        for &(q, cq, sq) in &lb {
                             let twice = if p == q { 2.0 } else { 1.0 };
-                            net.hess.push((pk, hess.lower(p, q), twice * cp * cq));
+                            push(p, q, twice * cp * cq, sp, sq);
+                        }
+                    }
+                }
+            }
+            for (m, input) in net.inputs.iter().enumerate() {
+                if let NetInput::SoftMin { a, b, .. } = input {
+                    debug_assert!(a.terms.iter().all(|t| b.terms.iter().all(|u| u.0 != t.0)));
+                    let d: Vec<(usize, f64)> = a
+                        .terms
+                        .iter()
+                        .copied()
+                        .chain(b.terms.iter().map(|&(i, c)| (i, -c)))
+                        .collect();
+                    for (x, &(p, dp)) in d.iter().enumerate() {
+                        for &(q, dq) in &d[..=x] {
+                            net.curvature.push((m, hess.lower(p, q), dp * dq));
                         }
                     }
                 }
@@ -286,8 +434,9 @@ impl SmoothMap for LearnedDiscrete {
             y[o] += a * z[v];
         }
         let mut v = [0.0; MAX_INPUTS];
+        let mut iv = [InputValue::default(); MAX_INPUTS];
         for net in &self.nets {
-            net.inputs(z, c, &mut v);
+            net.inputs(z, c, &mut v, &mut iv);
             let k = net.mlp.n_inputs();
             let x = net.mlp.value(&v[..k], net.weights(z));
             for t in &net.terms {
@@ -302,15 +451,16 @@ impl SmoothMap for LearnedDiscrete {
             values[slot] += a;
         }
         let mut v = [0.0; MAX_INPUTS];
+        let mut iv = [InputValue::default(); MAX_INPUTS];
         let mut grad = [0.0; MAX_STACKED];
         for net in &self.nets {
-            net.inputs(z, c, &mut v);
+            net.inputs(z, c, &mut v, &mut iv);
             let k = net.mlp.n_inputs();
             let x = net.mlp.stacked_gradient(&v[..k], net.weights(z), &mut grad);
             for t in &net.terms {
                 let f = t.beta * t.outer.eval(x).1;
-                for &(s, slot, a) in &t.jac {
-                    values[slot] += f * a * grad[s];
+                for &(s, slot, a, side) in &t.jac {
+                    values[slot] += f * a * net.factor(&iv, (s, side)) * grad[s];
                 }
             }
         }
@@ -319,10 +469,11 @@ impl SmoothMap for LearnedDiscrete {
     fn hessian(&self, z: &[f64], c: &[f64], lambda: &[f64], values: &mut [f64]) {
         values.fill(0.0);
         let mut v = [0.0; MAX_INPUTS];
+        let mut iv = [InputValue::default(); MAX_INPUTS];
         let mut grad = [0.0; MAX_STACKED];
         let mut packed = [0.0; MAX_PACKED];
         for net in &self.nets {
-            net.inputs(z, c, &mut v);
+            net.inputs(z, c, &mut v, &mut iv);
             let k = net.mlp.n_inputs();
             let w = net.weights(z);
             let x = net.mlp.stacked_gradient(&v[..k], w, &mut grad);
@@ -341,8 +492,12 @@ impl SmoothMap for LearnedDiscrete {
                     }
                 }
             }
-            for &(pk, slot, coef) in &net.hess {
-                values[slot] += coef * packed[pk];
+            for e in &net.hess {
+                values[e.slot] +=
+                    e.coef * net.factor(&iv, e.fa) * net.factor(&iv, e.fb) * packed[e.pk];
+            }
+            for &(m, slot, coef) in &net.curvature {
+                values[slot] += mu * grad[m] * iv[m].curvature * coef;
             }
         }
     }

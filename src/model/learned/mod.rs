@@ -160,6 +160,62 @@ impl std::str::FromStr for ZoneForm {
     }
 }
 
+/// What the cooling network sees of the setpoint (docs/design.md §5.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CoolingInput {
+    /// T_cs itself (the paper's; the default).
+    #[default]
+    Setpoint,
+    /// smin(T_cs, T_mix), a soft minimum [`CAPPED_SETPOINT_WIDTH_K`] wide: a coil cannot
+    /// heat, so every setpoint above the entering air means the same thing, coil off. With
+    /// T_cs itself the network extrapolates over that plateau, where the data barely
+    /// inform it, and an identified map can cool *more* at 30 °C than at 27 °C.
+    CappedSetpoint,
+}
+
+/// Width w of the soft minimum smin_w(a, b) = b − w ln(1 + e^((b − a)/w)), K: within
+/// w ln 2 of min(a, b) at a = b, and within 2e-9 K of it 5 K either side.
+pub const CAPPED_SETPOINT_WIDTH_K: f64 = 0.25;
+
+impl CoolingInput {
+    /// Both inputs, in the order flags and help texts list them.
+    pub const ALL: [CoolingInput; 2] = [CoolingInput::Setpoint, CoolingInput::CappedSetpoint];
+
+    /// The name flags and files use: `setpoint`, `capped-setpoint` (serde's too).
+    pub fn name(self) -> &'static str {
+        match self {
+            CoolingInput::Setpoint => "setpoint",
+            CoolingInput::CappedSetpoint => "capped-setpoint",
+        }
+    }
+}
+
+impl std::fmt::Display for CoolingInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A cooling-input name that is none of [`CoolingInput::ALL`]'s.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("unknown cooling input `{given}`: expected setpoint or capped-setpoint")]
+pub struct UnknownCoolingInput {
+    /// The name given.
+    pub given: String,
+}
+
+impl std::str::FromStr for CoolingInput {
+    type Err = UnknownCoolingInput;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        CoolingInput::ALL
+            .into_iter()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| UnknownCoolingInput { given: s.into() })
+    }
+}
+
 /// How the reheat supply temperature enters the zone balance within a sample interval.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -209,11 +265,20 @@ pub struct LearnedModelSpec {
     /// start and U_am's lower bound); required for `TwoNode`, unused by `OneNode`.
     #[serde(default)]
     pub floor_areas_m2: Vec<f64>,
+    /// The cooling network's setpoint input (absent in older files: T_cs itself).
+    #[serde(default)]
+    pub cooling_input: CoolingInput,
 }
 
 impl LearnedModelSpec {
-    /// A spec with the default form (`Bounded`), hold (first order), 3 neurons, ΔT_h = 25 K
-    /// and one node per zone (the two-node zone needs floor areas, which
+    /// The same spec with the cooling network's input `input`.
+    pub fn with_cooling_input(mut self, input: CoolingInput) -> LearnedModelSpec {
+        self.cooling_input = input;
+        self
+    }
+
+    /// A spec with the default form (`Bounded`), hold (first order), 3 neurons, ΔT_h = 25 K,
+    /// the setpoint itself as the cooling input and one node per zone (the two-node zone needs floor areas, which
     /// [`from_building_with`](Self::from_building_with) copies).
     pub fn new(
         n_zones: usize,
@@ -232,6 +297,7 @@ impl LearnedModelSpec {
             delta_t_h_k: default_delta_t_h_k(),
             zone: ZoneForm::OneNode,
             floor_areas_m2: Vec::new(),
+            cooling_input: CoolingInput::default(),
         }
     }
 }
@@ -563,5 +629,13 @@ impl crate::model::HvacModel for LearnedModel {
     /// The bounded form's T_sh,i,k+1 = T_sc,k+1 + ΔT_h·σ(·) with σ > 0.
     fn reheat_at_least_cooling(&self) -> bool {
         self.spec.form == MapForm::Bounded
+    }
+
+    /// With the capped setpoint the network's coil-off plateau is its own fit, which may
+    /// sit a little above T_mix: a hard T_sc ≤ T_mix there forces the MPC into the kink
+    /// (Miami, 5 June 01:10-01:25: 52-344 iterations against 13 with the priced limit).
+    fn soft_mix_limit_w_per_k(&self) -> Option<f64> {
+        (self.spec.cooling_input == CoolingInput::CappedSetpoint)
+            .then(|| self.flow_capacity_w_per_k().iter().sum())
     }
 }
