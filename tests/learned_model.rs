@@ -39,6 +39,13 @@ fn office5_input(form: MapForm, input: CoolingInput) -> LearnedModel {
     LearnedModel::new(spec).unwrap()
 }
 
+/// T_mix of office5 (r_oa 0.3) at the discrete point z (zone temperatures first).
+fn t_mix_c(z: &[f64], d: &[f64]) -> f64 {
+    let m_tot: f64 = FLOWS.iter().sum();
+    let t_ret: f64 = (0..5).map(|i| FLOWS[i] * z[i]).sum::<f64>() / m_tot;
+    0.3 * d[0] + 0.7 * t_ret
+}
+
 /// smin_w(a, b) = b − w ln(1 + e^((b − a)/w)), written out.
 fn soft_min(a: f64, b: f64) -> f64 {
     let w = CAPPED_SETPOINT_WIDTH_K;
@@ -554,9 +561,7 @@ fn discrete_maps_match_the_section5_table() {
         let d = disturbance(&mut rng, n);
         let mut y = vec![0.0; n + 1];
         m.discrete().eval(&z, &d, &mut y);
-        let m_tot: f64 = FLOWS.iter().sum();
-        let t_ret: f64 = (0..n).map(|i| FLOWS[i] * z[i]).sum::<f64>() / m_tot;
-        let t_mix = 0.3 * d[0] + 0.7 * t_ret;
+        let t_mix = t_mix_c(&z, &d);
         let (t_sc, t_cs) = (z[n], z[2 * n + 1]);
         let cool = Mlp::new(3, 3).unwrap();
         // The default input is the setpoint itself (the capped one: below).
@@ -607,9 +612,7 @@ fn the_capped_setpoint_enters_the_cooling_net_as_a_soft_minimum() {
         set_setpoint_above_mix(&mut z, &d, [-1.0, -0.1, 0.2, 2.0][trial as usize]);
         let mut y = vec![0.0; n + 1];
         m.discrete().eval(&z, &d, &mut y);
-        let m_tot: f64 = FLOWS.iter().sum();
-        let t_ret: f64 = (0..n).map(|i| FLOWS[i] * z[i]).sum::<f64>() / m_tot;
-        let t_mix = 0.3 * d[0] + 0.7 * t_ret;
+        let t_mix = t_mix_c(&z, &d);
         let (t_sc, t_cs) = (z[n], z[2 * n + 1]);
         let w = &p[l.cooling_net..l.cooling_net + 16];
         let expected = t_sc + 10.0 * cool.value(&[t_mix, t_sc, soft_min(t_cs, t_mix)], w);
@@ -640,10 +643,7 @@ fn discrete_derivatives_match_finite_differences() {
 
 /// T_cs at T_mix + offset for the discrete point z (office5, r_oa 0.3).
 fn set_setpoint_above_mix(z: &mut [f64], d: &[f64], offset_k: f64) {
-    let n = 5;
-    let m_tot: f64 = FLOWS.iter().sum();
-    let t_ret: f64 = (0..n).map(|i| FLOWS[i] * z[i]).sum::<f64>() / m_tot;
-    z[2 * n + 1] = 0.3 * d[0] + 0.7 * t_ret + offset_k;
+    z[2 * 5 + 1] = t_mix_c(z, d) + offset_k;
 }
 
 #[test]

@@ -4,7 +4,7 @@
 //! later in the horizon. With T_sc ≤ T_mix a hard row the run's solve took 228 iterations;
 //! priced (§8.1) it takes 15, and the tie-break closes the valve the model cannot see.
 
-use lbmpc::model::{HvacModel, LearnedModel};
+use lbmpc::model::{HvacModel, HvacOutputs, LearnedModel, SmoothMap};
 use lbmpc::mpc::{ModelKind, MpcInstance};
 
 fn instance() -> MpcInstance {
@@ -23,10 +23,9 @@ fn model(inst: &MpcInstance) -> LearnedModel {
     LearnedModel::new(spec.clone()).unwrap()
 }
 
-/// Model coil energy over the plan's first hour, kWh: m_tot c_pa (T_mix − T_sc) per node.
+/// Model coil energy over the plan's first hour, kWh: the model's own P_c output per node.
 fn first_hour_coil_kwh(inst: &MpcInstance, plan: &[Vec<f64>]) -> f64 {
     let m = model(inst);
-    let spec = m.spec();
     let n = m.n_zones();
     let d = &inst.input.forecast.disturbances;
     let traj = m
@@ -40,15 +39,13 @@ fn first_hour_coil_kwh(inst: &MpcInstance, plan: &[Vec<f64>]) -> f64 {
             20,
         )
         .unwrap();
-    let m_tot: f64 = spec.flows_kg_per_s.iter().sum();
+    let outputs = m.outputs();
+    let mut y = vec![0.0; outputs.n_out()];
     (1..=12)
         .map(|k| {
-            let t_ret: f64 = (0..n)
-                .map(|i| spec.flows_kg_per_s[i] * traj.xc[k][i])
-                .sum::<f64>()
-                / m_tot;
-            let t_mix = spec.r_oa * d[k][0] + (1.0 - spec.r_oa) * t_ret;
-            m_tot * 1006.0 * (t_mix - traj.xd[k][0]) * inst.settings.dt_s / 3.6e6
+            let z = [traj.xc[k].as_slice(), traj.xd[k].as_slice()].concat();
+            outputs.eval(&z, &d[k], &mut y);
+            y[HvacOutputs { n }.p_c()] * inst.settings.dt_s / 3.6e6
         })
         .sum()
 }
