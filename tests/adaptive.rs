@@ -260,6 +260,30 @@ fn bad_input_to_the_controller_is_a_clear_error() {
         "{e}"
     );
     assert!(e.to_string().contains("`capped-setpoint`"), "{e}");
+
+    // The MPC's planning input is refused for identification even when the settings agree:
+    // measured setpoints are not capped.
+    let planning = LearnedModel::new(
+        LearnedModelSpec::from_building_with(&building, MapForm::Bounded, ZoneForm::TwoNode)
+            .with_cooling_input(CoolingInput::EffectiveSetpoint),
+    )
+    .unwrap();
+    let p0 = planning.random_params(1);
+    let settings = AdaptiveSettings {
+        cooling_input: CoolingInput::EffectiveSetpoint,
+        ..AdaptiveSettings::default()
+    };
+    let e = AdaptiveController::from_parts(planning, settings, p0, 1)
+        .err()
+        .unwrap();
+    assert!(
+        matches!(
+            e,
+            AdaptiveError::PlanningInput(CoolingInput::EffectiveSetpoint)
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("use capped-setpoint"), "{e}");
 }
 
 /// The RBC's reheat switches are part of the saved state: a zone that engaged its reheat

@@ -6,8 +6,8 @@ use lbmpc::model::check::{check_smooth_map, MapCheck};
 use lbmpc::model::learned::{LearnedModelError, ParamGroup, SimulationError, C_PA_J_PER_KG_K};
 use lbmpc::model::mlp::MlpError;
 use lbmpc::model::{
-    CoolingInput, LearnedModel, LearnedModelSpec, MapForm, Mlp, SmoothMap, SupplyHold, ZoneForm,
-    CAPPED_SETPOINT_WIDTH_K,
+    capped_setpoint_c, setpoint_for_capped_c, CoolingInput, HvacModel, LearnedModel,
+    LearnedModelSpec, MapForm, Mlp, SmoothMap, SupplyHold, ZoneForm, CAPPED_SETPOINT_WIDTH_K,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -624,7 +624,11 @@ fn the_capped_setpoint_enters_the_cooling_net_as_a_soft_minimum() {
 fn discrete_derivatives_match_finite_differences() {
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     for form in [MapForm::Paper, MapForm::ZoneAware, MapForm::Bounded] {
-        for input in [CoolingInput::Setpoint, CoolingInput::CappedSetpoint] {
+        for input in [
+            CoolingInput::Setpoint,
+            CoolingInput::CappedSetpoint,
+            CoolingInput::EffectiveSetpoint,
+        ] {
             let m = office5_input(form, input);
             let map = m.discrete();
             for trial in 0..6 {
@@ -638,6 +642,79 @@ fn discrete_derivatives_match_finite_differences() {
                 );
             }
         }
+    }
+}
+
+#[test]
+fn the_planning_model_takes_the_capped_setpoint_as_its_input() {
+    // The MPC of a capped model plans in T̂_cs = smin(T_cs, T_mix) (docs/design.md §8.1):
+    // the planning model at T̂_cs is the capped model at T_cs, to rounding.
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let capped = office5_input(MapForm::Bounded, CoolingInput::CappedSetpoint);
+    let planning = capped.planning_model();
+    assert_eq!(
+        planning.spec().cooling_input,
+        CoolingInput::EffectiveSetpoint
+    );
+    assert!(planning.setpoint_at_most_mix() && !capped.setpoint_at_most_mix());
+    // Off the plateau the planning model keeps T_sc ≤ T_mix a hard limit.
+    assert!(capped.soft_mix_limit_w_per_k().is_some());
+    assert!(planning.soft_mix_limit_w_per_k().is_none());
+    let raw = office5_input(MapForm::Bounded, CoolingInput::Setpoint);
+    assert_eq!(raw.planning_model().spec(), raw.spec());
+    assert!(!raw.planning_model().setpoint_at_most_mix());
+    for (trial, offset_k) in [-4.0, -0.5, -0.1, 0.0, 0.3, 3.0].into_iter().enumerate() {
+        let p = capped.random_params(70 + trial as u64);
+        let mut z = discrete_point(&capped, &mut rng, &p);
+        let d = disturbance(&mut rng, 5);
+        set_setpoint_above_mix(&mut z, &d, offset_k);
+        let t_mix = t_mix_c(&z, &d);
+        assert!((capped.t_mix_c(&z[..5], d[0]) - t_mix).abs() < 1e-12);
+        let t_cs = z[2 * 5 + 1];
+        assert!((capped_setpoint_c(t_cs, t_mix) - soft_min(t_cs, t_mix)).abs() < 1e-12);
+        let (mut y_capped, mut y_planned) = (vec![0.0; 6], vec![0.0; 6]);
+        capped.discrete().eval(&z, &d, &mut y_capped);
+        z[2 * 5 + 1] = capped_setpoint_c(t_cs, t_mix);
+        planning.discrete().eval(&z, &d, &mut y_planned);
+        for (a, b) in y_capped.iter().zip(&y_planned) {
+            assert!((a - b).abs() < 1e-12, "at T_mix {offset_k:+}: {a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn the_applied_setpoint_inverts_the_cap_and_closes_the_valve_on_the_plateau() {
+    let bounds = (11.0, 30.0);
+    for t_mix in [18.0, 24.7, 27.5] {
+        // Below the coil-off margin the inverse is exact (to rounding near the kink).
+        for offset_k in [-12.0, -5.0, -1.0, -0.3, 0.0, 0.5, 1.0] {
+            let t_cs = t_mix + offset_k;
+            if !(bounds.0..=bounds.1).contains(&t_cs) {
+                continue;
+            }
+            let back = setpoint_for_capped_c(capped_setpoint_c(t_cs, t_mix), t_mix, bounds);
+            assert!(
+                (back - t_cs).abs() < 1e-9,
+                "T_mix {t_mix}, T_cs {t_cs}: {back}"
+            );
+        }
+        // Within 1.7 mK of T_mix (every T_cs ≥ T_mix + 5w) the plan means coil off.
+        let w = CAPPED_SETPOINT_WIDTH_K;
+        for t_hat in [t_mix, t_mix - 1e-6, t_mix - 1e-3, t_mix + 0.2] {
+            assert_eq!(
+                setpoint_for_capped_c(t_hat, t_mix, bounds),
+                bounds.1,
+                "{t_hat}"
+            );
+        }
+        let just_on = capped_setpoint_c(t_mix + 4.9 * w, t_mix);
+        let applied = setpoint_for_capped_c(just_on, t_mix, bounds);
+        assert!(
+            applied < bounds.1 && (applied - (t_mix + 4.9 * w)).abs() < 1e-6,
+            "{applied}"
+        );
+        // Clamped to the bounds below.
+        assert_eq!(setpoint_for_capped_c(5.0, t_mix, bounds), bounds.0);
     }
 }
 

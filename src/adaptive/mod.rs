@@ -56,7 +56,10 @@ use crate::excitation::{ExcitationError, Multisine};
 use crate::identification::{offline_fit, BmsLog, IdentificationError, OfflineFit};
 use crate::mhe::{DefenceCounts, MheError, MheEstimate, MovingHorizonEstimator};
 use crate::model::learned::Measured;
-use crate::model::{CoolingInput, LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
+use crate::model::{
+    capped_setpoint_c, setpoint_for_capped_c, CoolingInput, LearnedModel, LearnedModelSpec,
+    MapForm, ZoneForm,
+};
 use crate::mpc::{
     narrow_band, EconomicMpc, InputSource, MpcError, MpcForecast, MpcInput, MpcSettings, MpcStep,
 };
@@ -92,8 +95,13 @@ pub struct AdaptiveStep {
     pub rbc_fallback: bool,
     /// The estimator's step: state, parameters, status, iterations, wall time.
     pub estimate: MheEstimate,
-    /// The MPC's step, once the MPC runs.
+    /// The MPC's step, once the MPC runs. Its inputs are the planning model's
+    /// ([`LearnedModel::planning_model`]): for the capped cooling input the effective
+    /// setpoint, which `u` turns back into T_cs.
     pub mpc: Option<MpcStep>,
+    /// The u_{k−1} the MPC's first move penalty started from, in the planning model's
+    /// inputs (for the capped cooling input T_cs capped at this sample's T_mix).
+    pub mpc_u_prev: Option<Vec<f64>>,
 }
 
 /// Errors of the adaptive controller (solver failures are not errors: they fall back).
@@ -165,6 +173,10 @@ pub enum AdaptiveError {
         /// The model's.
         model: CoolingInput,
     },
+    /// The model's cooling input is the MPC's planning input, which measured setpoints
+    /// are not (identify with `capped-setpoint`).
+    #[error("cooling input `{0}` is the MPC's planning input, not one to identify with: use capped-setpoint")]
+    PlanningInput(CoolingInput),
     /// The state file could not be read or written.
     #[error("adaptive state {path}: {message}")]
     State {
@@ -284,13 +296,16 @@ impl AdaptiveController {
         samples: usize,
         u_prev: Option<Vec<f64>>,
     ) -> Result<Self, AdaptiveError> {
+        if model.spec().cooling_input == CoolingInput::EffectiveSetpoint {
+            return Err(AdaptiveError::PlanningInput(model.spec().cooling_input));
+        }
         let n = model.n_zones();
         let multisine = match &settings.identification.excitation {
             Excitation::Multisine(s) => Some(Multisine::with_settings(n, seed, s.clone())?),
             Excitation::Rbc => None,
         };
         let mpc_settings = effective_mpc(&settings, &input_range, samples)?;
-        let mpc = EconomicMpc::new(Arc::new(model.clone()), mpc_settings)?;
+        let mpc = EconomicMpc::new(Arc::new(model.planning_model()), mpc_settings)?;
         Ok(Self {
             rbc: Rbc::new(RbcKind::Paper, n),
             model,
@@ -311,7 +326,7 @@ impl AdaptiveController {
     pub fn with_mpc_settings(mut self, mpc: MpcSettings) -> Result<Self, AdaptiveError> {
         self.settings.mpc = mpc;
         let settings = effective_mpc(&self.settings, &self.input_range, self.samples)?;
-        self.mpc = EconomicMpc::new(Arc::new(self.model.clone()), settings)?;
+        self.mpc = EconomicMpc::new(Arc::new(self.model.planning_model()), settings)?;
         Ok(self)
     }
 
@@ -330,7 +345,7 @@ impl AdaptiveController {
         }
         self.settings.backoff = rule;
         let settings = effective_mpc(&self.settings, &self.input_range, self.samples)?;
-        self.mpc = EconomicMpc::new(Arc::new(self.model.clone()), settings)?;
+        self.mpc = EconomicMpc::new(Arc::new(self.model.planning_model()), settings)?;
         Ok(self)
     }
 
@@ -478,6 +493,13 @@ impl AdaptiveController {
                 }
             }
             let u_prev = self.u_prev.clone().unwrap_or_else(|| self.rest_input());
+            // The capped input plans in the effective setpoint smin(T_cs, T_mix) (§8.1).
+            let t_mix0 = (self.model.spec().cooling_input == CoolingInput::CappedSetpoint)
+                .then(|| self.model.t_mix_c(&estimate.xc[..n], d0[0]));
+            let mut u_prev = u_prev;
+            if let Some(t_mix) = t_mix0 {
+                u_prev[0] = capped_setpoint_c(u_prev[0], t_mix);
+            }
             // Under the earned back-off the MPC's own is 0 and the band comes narrowed.
             let earned = match &self.settings.backoff {
                 BackoffRule::Earned(_) => Some(MpcForecast {
@@ -496,11 +518,20 @@ impl AdaptiveController {
                 },
                 limits.mpc_max_iter,
             )?;
-            let u = match &step.u {
-                Some(u) => u.clone(),
-                None => self.rbc_input(sample)?,
+            let u = match (&step.u, t_mix0) {
+                (Some(u), None) => u.clone(),
+                (Some(u), Some(t_mix)) => {
+                    let mut u = u.clone();
+                    u[0] = setpoint_for_capped_c(u[0], t_mix, self.mpc.settings().t_cs_bounds_c);
+                    u
+                }
+                (None, _) => self.rbc_input(sample)?,
             };
-            (u, Some(step))
+            (u, Some((step, u_prev)))
+        };
+        let (mpc, mpc_u_prev) = match mpc {
+            Some((step, u_prev)) => (Some(step), Some(u_prev)),
+            None => (None, None),
         };
         // Only the earned back-off reads the errors: with the constant they would only grow
         // the saved state (up to N × 288 × n numbers).
@@ -525,6 +556,7 @@ impl AdaptiveController {
             rbc_fallback: mpc.as_ref().is_some_and(|s| s.u.is_none()),
             estimate,
             mpc,
+            mpc_u_prev,
         })
     }
 

@@ -313,7 +313,8 @@ impl LbmpcController {
             .clone()
             .with_mpc_settings(settings)
             .map_err(|e| ControllerError::Other(Box::new(e)))?;
-        let spec = ctl.model().spec().clone();
+        // The instances are the MPC's: on the model it plans with.
+        let spec = ctl.model().planning_model().spec().clone();
         Ok(Self {
             defences_at_start: ctl.defence_counts().clone(),
             recorder: InstanceRecorder::new(setup, ModelKind::Learned { spec }, "lbmpc")?,
@@ -363,7 +364,7 @@ impl SupervisoryController for LbmpcController {
                 xc: &step.estimate.xc,
                 xd: &step.estimate.xd,
                 params: &step.estimate.params,
-                u_prev: ctx.u_prev,
+                u_prev: step.mpc_u_prev.as_deref().unwrap_or(ctx.u_prev),
                 forecast: &forecast,
             };
             self.recorder.record(

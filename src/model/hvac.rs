@@ -32,6 +32,13 @@ pub trait HvacModel: CollocationModel + Send + Sync {
     fn soft_mix_limit_w_per_k(&self) -> Option<f64> {
         None
     }
+
+    /// Whether the cooling input is an effective setpoint that only means something up to
+    /// T_mix (the learned model's `effective-setpoint`, docs/design.md §8.1): the MPC then
+    /// keeps T_cs,l ≤ T_mix,l on every interval.
+    fn setpoint_at_most_mix(&self) -> bool {
+        false
+    }
 }
 
 /// Indices into the output vector of an [`HvacModel`] with n zones.

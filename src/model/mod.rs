@@ -8,8 +8,9 @@ pub mod mlp;
 
 pub use hvac::{HvacModel, HvacOutputs};
 pub use learned::{
-    CoolingInput, LearnedModel, LearnedModelSpec, MapForm, SupplyHold, UnknownCoolingInput,
-    UnknownMapForm, UnknownZoneForm, ZoneForm, CAPPED_SETPOINT_WIDTH_K,
+    capped_setpoint_c, setpoint_for_capped_c, CoolingInput, LearnedModel, LearnedModelSpec,
+    MapForm, SupplyHold, UnknownCoolingInput, UnknownMapForm, UnknownZoneForm, ZoneForm,
+    CAPPED_SETPOINT_WIDTH_K,
 };
 pub use map::SmoothMap;
 pub use mlp::Mlp;

@@ -5,8 +5,9 @@
 //!     [+ Σ_{l=1..N} m_tot c_pa s_mix,l·Δt/3.6e6 with T_sc − T_mix ≤ s_mix, s_mix ≥ 0, for a
 //!      model whose coil-off plateau may sit above T_mix (`soft_mix_limit_w_per_k`)]
 //! s.t. the model, T_heat − s⁻ ≤ T_z ≤ T_cool + s⁺, T_sc,min ≤ T_sc ≤ T_sc^u(t_l),
-//! T_sc ≤ T_sh,i ≤ T_sh,max, T_sc ≤ T_mix (or priced, above) at nodes 1..N, and the input
-//! bounds. Limits on an output that is a state are variable bounds (no row), and
+//! T_sc ≤ T_sh,i ≤ T_sh,max, T_sc ≤ T_mix (or priced, above) at nodes 1..N, the input
+//! bounds, and T_cs,l ≤ T_mix,l (l = 0..N−1) for a model whose cooling input is an
+//! effective setpoint (`setpoint_at_most_mix`). Limits on an output that is a state are variable bounds (no row), and
 //! T_sc ≤ T_sh,i is left out for a model that keeps it by construction (the learned
 //! model's bounded form): the same NLP with fewer KKT rows.
 
@@ -74,6 +75,7 @@ impl MpcProblem {
         let mut comfort_rows = Vec::new();
         let mut t_sc_limits = Vec::new();
         let mut slacks = Vec::new();
+        let mut node_outputs = Vec::with_capacity(settings.horizon);
         for l in 1..=settings.horizon {
             let s = b.add_variables(2 * n, 0.0, inf, Some((l, "slack")));
             let mut rows_l = Vec::with_capacity(n);
@@ -102,6 +104,7 @@ impl MpcProblem {
             slacks.push(slack_l);
 
             let e = b.add_outputs(l);
+            node_outputs.push(e);
             b.route_to_objective(e, out.p_c(), energy_coef);
             b.route_to_objective(e, out.p_h(), energy_coef);
             // Limits on outputs that are states are bounds; the others are rows.
@@ -143,6 +146,20 @@ impl MpcProblem {
                         b.route_to_row(e, out.t_sh(i), r, 1.0);
                     }
                 }
+            }
+        }
+        if model.setpoint_at_most_mix() {
+            // T_cs,l − T_mix,l ≤ 0 on interval l = 0..N−1 (T_mix,0 is data): the effective
+            // setpoint of a capped cooling input (§8.1).
+            for l in 0..settings.horizon {
+                let e = if l == 0 {
+                    b.add_outputs(0)
+                } else {
+                    node_outputs[l - 1]
+                };
+                let t_cs = b.layout().input(l)[0];
+                let r = b.add_row(&[(t_cs, 1.0)], -inf, 0.0, Some((l, "t_cs_mix", 0)));
+                b.route_to_row(e, HvacOutputs::T_MIX, r, -1.0);
             }
         }
         let r = settings.r_kwh_per_k2;

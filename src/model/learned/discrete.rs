@@ -113,10 +113,9 @@ impl NetInput {
             NetInput::SoftMin { a, b, width_k } => {
                 let (va, vb) = (a.value(z, c), b.value(z, c));
                 let x = (vb - va) / width_k;
-                let softplus = x.max(0.0) + (-x.abs()).exp().ln_1p();
                 let s = Outer::Logistic.eval(x).0;
                 InputValue {
-                    v: vb - width_k * softplus,
+                    v: vb - width_k * super::softplus(x),
                     dv_da: s,
                     dv_db: 1.0 - s,
                     curvature: -s * (1.0 - s) / width_k,
@@ -263,7 +262,9 @@ impl LearnedDiscrete {
             vec![(0, 10.0, Outer::Identity)]
         };
         let setpoint = match spec.cooling_input {
-            CoolingInput::Setpoint => NetInput::Affine(Lift::var(t_cs)),
+            CoolingInput::Setpoint | CoolingInput::EffectiveSetpoint => {
+                NetInput::Affine(Lift::var(t_cs))
+            }
             CoolingInput::CappedSetpoint => NetInput::SoftMin {
                 a: Lift::var(t_cs),
                 b: mix.clone(),

@@ -172,6 +172,12 @@ pub enum CoolingInput {
     /// T_cs itself the network extrapolates over that plateau, where the data barely
     /// inform it, and an identified map can cool *more* at 30 °C than at 27 °C.
     CappedSetpoint,
+    /// The input already is the capped setpoint T̂_cs = smin(T_cs, T_mix), and the MPC keeps
+    /// it ≤ T_mix: the model a `capped-setpoint` model's MPC plans with, so that no plan
+    /// lies on the coil-off plateau, where nothing tells setpoints apart (docs/design.md
+    /// §8.1). [`setpoint_for_capped_c`] turns the plan back into the T_cs to apply. Not a
+    /// choice for identification: measured setpoints are not capped.
+    EffectiveSetpoint,
 }
 
 /// Width w of the soft minimum smin_w(a, b) = b − w ln(1 + e^((b − a)/w)), K: within
@@ -187,8 +193,53 @@ impl CoolingInput {
         match self {
             CoolingInput::Setpoint => "setpoint",
             CoolingInput::CappedSetpoint => "capped-setpoint",
+            CoolingInput::EffectiveSetpoint => "effective-setpoint",
         }
     }
+
+    /// The input of the model the MPC plans with: the effective setpoint for the capped
+    /// one, the same input otherwise.
+    pub fn planned(self) -> CoolingInput {
+        match self {
+            CoolingInput::CappedSetpoint => CoolingInput::EffectiveSetpoint,
+            other => other,
+        }
+    }
+}
+
+/// smin_w(T_cs, T_mix) with w = [`CAPPED_SETPOINT_WIDTH_K`]: what the capped-setpoint
+/// network sees of setpoint `t_cs_c` with mixed air `t_mix_c`, °C.
+pub fn capped_setpoint_c(t_cs_c: f64, t_mix_c: f64) -> f64 {
+    let w = CAPPED_SETPOINT_WIDTH_K;
+    t_mix_c - w * softplus((t_mix_c - t_cs_c) / w)
+}
+
+/// ln(1 + e^x) without overflow.
+pub(crate) fn softplus(x: f64) -> f64 {
+    x.max(0.0) + (-x.abs()).exp().ln_1p()
+}
+
+/// Setpoints at least this many widths w above T_mix are "coil off" to the capped input:
+/// their capped value is within w ln(1 + e^−5) = 1.7 mK of T_mix.
+pub const COIL_OFF_WIDTHS: f64 = 5.0;
+
+/// The setpoint whose capped value is `t_hat_c` with mixed air `t_mix_c` (the inverse of
+/// [`capped_setpoint_c`], T_cs = T_mix − w ln(e^((T_mix − T̂)/w) − 1)), clamped to
+/// `bounds_c`. A plan within 1.7 mK of T_mix (that of every T_cs ≥ T_mix + 5w, where the
+/// model's coil is off) asks for the highest setpoint: the plant's valve closes only well
+/// above its entering air.
+pub fn setpoint_for_capped_c(t_hat_c: f64, t_mix_c: f64, bounds_c: (f64, f64)) -> f64 {
+    let w = CAPPED_SETPOINT_WIDTH_K;
+    let x = (t_mix_c - t_hat_c) / w;
+    let t_cs = if x <= softplus(-COIL_OFF_WIDTHS) {
+        bounds_c.1
+    } else if x > 30.0 {
+        // e^x − 1 = e^x to double precision: T_cs = T̂ − w ln(1 − e^−x) ≈ T̂.
+        t_hat_c + w * (-x).exp()
+    } else {
+        t_mix_c - w * x.exp_m1().ln()
+    };
+    t_cs.clamp(bounds_c.0, bounds_c.1)
 }
 
 impl std::fmt::Display for CoolingInput {
@@ -375,6 +426,28 @@ pub struct LearnedModel {
 }
 
 impl LearnedModel {
+    /// The model the MPC plans with (docs/design.md §8.1): for the capped-setpoint input
+    /// the same model on the effective setpoint ([`CoolingInput::planned`]), else itself.
+    pub fn planning_model(&self) -> LearnedModel {
+        let input = self.spec.cooling_input.planned();
+        if input == self.spec.cooling_input {
+            return self.clone();
+        }
+        LearnedModel::new(self.spec.clone().with_cooling_input(input))
+            .expect("a valid spec stays valid with another cooling input")
+    }
+
+    /// T_mix = r_oa T_amb + Σ a_i T_z,i, °C, from the zone temperatures `t_zone_c`.
+    pub fn t_mix_c(&self, t_zone_c: &[f64], t_amb_c: f64) -> f64 {
+        self.spec.r_oa * t_amb_c
+            + self
+                .mix_weights()
+                .iter()
+                .zip(t_zone_c)
+                .map(|(a, t)| a * t)
+                .sum::<f64>()
+    }
+
     /// Validates the spec (graph, flows, r_oa, network shape).
     pub fn new(spec: LearnedModelSpec) -> Result<LearnedModel, LearnedModelError> {
         let n = spec.n_zones;
@@ -637,5 +710,10 @@ impl crate::model::HvacModel for LearnedModel {
     fn soft_mix_limit_w_per_k(&self) -> Option<f64> {
         (self.spec.cooling_input == CoolingInput::CappedSetpoint)
             .then(|| self.flow_capacity_w_per_k().iter().sum())
+    }
+
+    /// The effective setpoint is a capped one: above T_mix it means nothing.
+    fn setpoint_at_most_mix(&self) -> bool {
+        self.spec.cooling_input == CoolingInput::EffectiveSetpoint
     }
 }
