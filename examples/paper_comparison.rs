@@ -108,6 +108,11 @@ struct Args {
     /// (`MpcSettings::t_cs_tiebreak_kwh_per_k`; docs/design.md §8.3).
     #[arg(long, value_name = "W", value_parser = parse_non_negative)]
     lbmpc_tcs_tiebreak: Option<f64>,
+    /// LBMPC applies the highest cooling setpoint whenever its plan asks for the coil all but
+    /// off: T_cs above the mixed air and the model's next T_sc within K of it
+    /// (`AdaptiveSettings::coil_off_margin_k`; docs/design.md §8.1; default off).
+    #[arg(long, value_name = "K", value_parser = parse_non_negative)]
+    lbmpc_coil_off_margin: Option<f64>,
     /// Only redraw the figures from the results already in --out (no simulation).
     #[arg(long)]
     plot_only: bool,
@@ -598,7 +603,10 @@ fn main() -> ExitCode {
         progress,
         ..ExperimentHooks::default()
     };
-    if args.lbmpc_backoff.is_some() || args.lbmpc_tcs_tiebreak.is_some() {
+    if args.lbmpc_backoff.is_some()
+        || args.lbmpc_tcs_tiebreak.is_some()
+        || args.lbmpc_coil_off_margin.is_some()
+    {
         let defaults = LbmpcController::default_settings();
         let (rule, k) = args
             .lbmpc_backoff
@@ -611,13 +619,15 @@ fn main() -> ExitCode {
                 .unwrap_or(defaults.t_cs_tiebreak_kwh_per_k),
             ..defaults
         };
+        let coil_off_margin = args.lbmpc_coil_off_margin;
         hooks.registry.register_using_handoff(
             "lbmpc",
             Box::new(move |s: &ControllerSetup<'_>| {
-                Ok(
-                    Box::new(LbmpcController::new(s, settings.clone())?.with_backoff(rule)?)
-                        as Box<dyn SupervisoryController>,
-                )
+                let mut lbmpc = LbmpcController::new(s, settings.clone())?.with_backoff(rule)?;
+                if let Some(m) = coil_off_margin {
+                    lbmpc = lbmpc.with_coil_off_margin(m)?;
+                }
+                Ok(Box::new(lbmpc) as Box<dyn SupervisoryController>)
             }),
         );
     }

@@ -455,3 +455,84 @@ fn the_earned_backoff_narrows_the_band_by_the_plans_own_errors() {
     assert_eq!(b.settings().backoff, BackoffRule::Earned(rule));
     let _ = std::fs::remove_file(&state_file);
 }
+
+/// With a coil-off margin the applied cooling setpoint is the plan's, except where the plan
+/// asks for the coil all but off (T_cs above the mixed air, the model's next T_sc within the
+/// margin of it): there it is the highest (docs/design.md §8.1).
+#[test]
+fn a_coil_off_margin_applies_the_highest_setpoint_where_the_plan_rests_the_coil() {
+    use lbmpc::adaptive::coil_off_setpoint_c;
+    use lbmpc::model::SmoothMap;
+    let b = (11.0, 30.0);
+    // Above T_mix with the model's coil all but off: closed.
+    assert_eq!(coil_off_setpoint_c(26.0, 25.0, 24.8, 0.25, b), 30.0);
+    // Above T_mix, but the model still cools by more than the margin: the plan's.
+    assert_eq!(coil_off_setpoint_c(26.0, 25.0, 24.5, 0.25, b), 26.0);
+    // Below T_mix: the plan's, whatever the model's T_sc.
+    assert_eq!(coil_off_setpoint_c(24.9, 25.0, 24.95, 0.25, b), 24.9);
+
+    // A quiet night after a short identification.
+    let (building, env, mut sim, t0) = office5_plant(1.0, SimulatorConfig::default());
+    let horizon = 12;
+    let settings = AdaptiveSettings {
+        mhe: MheSettings {
+            horizon: 4,
+            ..MheSettings::default()
+        },
+        mpc: MpcSettings {
+            horizon,
+            ..MpcSettings::default()
+        },
+        identification: Identification {
+            samples: 6,
+            ..Identification::default()
+        },
+        ..AdaptiveSettings::default()
+    };
+    let margin = 0.25;
+    let mut a = AdaptiveController::new(&building, settings, 5)
+        .unwrap()
+        .with_coil_off_margin(margin)
+        .unwrap();
+    let e = AdaptiveController::new(&building, AdaptiveSettings::default(), 5)
+        .unwrap()
+        .with_coil_off_margin(-1.0)
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("coil_off_margin_k"), "{e}");
+    let samples = 14;
+    let forecast = Forecast::new(&env, t0, 300.0, samples + horizon + 1);
+    let mut m = sim.measure(&env).unwrap();
+    let (mut snapped, mut kept) = (0, 0);
+    for k in 0..samples {
+        let view = forecast.view(k, horizon).unwrap();
+        let f = view.learned_mpc_forecast();
+        let out = a.step(&bms_sample(&m, &view), &f).unwrap();
+        if let Some(step) = out
+            .mpc
+            .as_ref()
+            .filter(|s| s.source == InputSource::Optimal)
+        {
+            let est = &out.estimate;
+            let d0 = &f.disturbances[0];
+            let t_mix0 = a.model().t_mix_c(&est.xc[..5], d0[0]);
+            let z = [&est.xc[..], &est.xd, &step.plan[0], &est.params].concat();
+            let mut y = vec![0.0; 6];
+            a.model().discrete().eval(&z, d0, &mut y);
+            let hi = a.mpc_settings().t_cs_bounds_c.1;
+            if step.plan[0][0] >= t_mix0 && t_mix0 - y[0] <= margin {
+                assert_eq!(out.u[0], hi, "sample {k}");
+                snapped += 1;
+            } else {
+                assert_eq!(out.u[0], step.plan[0][0], "sample {k}");
+                kept += 1;
+            }
+        }
+        m = sim.advance(&out.u, &env).unwrap();
+    }
+    // At night the plans mostly rest the coil (7 closed, 1 kept at the commit that added it).
+    assert!(
+        snapped + kept >= 6 && snapped >= 4,
+        "{snapped} snapped + {kept} kept optimal MPC steps"
+    );
+}

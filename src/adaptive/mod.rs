@@ -349,6 +349,21 @@ impl AdaptiveController {
         Ok(self)
     }
 
+    /// The same controller applying the highest cooling setpoint whenever its plan asks for
+    /// the coil all but off: T_cs above the mixed air and the model's next T_sc within
+    /// `margin_k` of it (`AdaptiveSettings::coil_off_margin_k`).
+    pub fn with_coil_off_margin(mut self, margin_k: f64) -> Result<Self, AdaptiveError> {
+        if !(margin_k.is_finite() && margin_k >= 0.0) {
+            return Err(AdaptiveError::Mpc(MpcError::Setting {
+                field: "coil_off_margin_k",
+                value: format!("{margin_k}"),
+                reason: "must be a finite number ≥ 0 K".into(),
+            }));
+        }
+        self.settings.coil_off_margin_k = Some(margin_k);
+        Ok(self)
+    }
+
     /// The recent plans' prediction errors (what the earned back-off is made of).
     pub fn prediction_errors(&self) -> &PredictionErrors {
         &self.prediction_errors
@@ -494,11 +509,11 @@ impl AdaptiveController {
             }
             let u_prev = self.u_prev.clone().unwrap_or_else(|| self.rest_input());
             // The capped input plans in the effective setpoint smin(T_cs, T_mix) (§8.1).
-            let t_mix0 = (self.model.spec().cooling_input == CoolingInput::CappedSetpoint)
-                .then(|| self.model.t_mix_c(&estimate.xc[..n], d0[0]));
+            let t_mix0 = self.model.t_mix_c(&estimate.xc[..n], d0[0]);
+            let capped = self.model.spec().cooling_input == CoolingInput::CappedSetpoint;
             let mut u_prev = u_prev;
-            if let Some(t_mix) = t_mix0 {
-                u_prev[0] = capped_setpoint_c(u_prev[0], t_mix);
+            if capped {
+                u_prev[0] = capped_setpoint_c(u_prev[0], t_mix0);
             }
             // Under the earned back-off the MPC's own is 0 and the band comes narrowed.
             let earned = match &self.settings.backoff {
@@ -518,14 +533,21 @@ impl AdaptiveController {
                 },
                 limits.mpc_max_iter,
             )?;
-            let u = match (&step.u, t_mix0) {
-                (Some(u), None) => u.clone(),
-                (Some(u), Some(t_mix)) => {
+            let u = match &step.u {
+                Some(u) => {
                     let mut u = u.clone();
-                    u[0] = setpoint_for_capped_c(u[0], t_mix, self.mpc.settings().t_cs_bounds_c);
+                    let bounds = self.mpc.settings().t_cs_bounds_c;
+                    u[0] = match (capped, self.settings.coil_off_margin_k) {
+                        (true, _) => setpoint_for_capped_c(u[0], t_mix0, bounds),
+                        (false, None) => u[0],
+                        (false, Some(m)) => {
+                            let t_sc_next = self.next_t_sc_c(&estimate, &u, d0);
+                            coil_off_setpoint_c(u[0], t_mix0, t_sc_next, m, bounds)
+                        }
+                    };
                     u
                 }
-                (None, _) => self.rbc_input(sample)?,
+                None => self.rbc_input(sample)?,
             };
             (u, Some((step, u_prev)))
         };
@@ -558,6 +580,15 @@ impl AdaptiveController {
             mpc,
             mpc_u_prev,
         })
+    }
+
+    /// The model's T_sc,k+1 under input `u` from the estimate (the discrete map is explicit in
+    /// sample-k quantities).
+    fn next_t_sc_c(&self, estimate: &MheEstimate, u: &[f64], d0: &[f64]) -> f64 {
+        let z: Vec<f64> = [&estimate.xc[..], &estimate.xd, u, &estimate.params].concat();
+        let mut y = vec![0.0; self.model.n_zones() + 1];
+        crate::model::SmoothMap::eval(&self.model.discrete(), &z, d0, &mut y);
+        y[0]
     }
 
     /// The excitation's input at this sample; the RBC's also widens the trust region.
@@ -633,6 +664,25 @@ impl AdaptiveController {
         ctl.rbc = state.rbc;
         ctl.prediction_errors = state.prediction_errors;
         Ok(ctl)
+    }
+}
+
+/// The cooling setpoint to apply for a plan's `t_cs_c` with mixed air `t_mix_c`, under which
+/// the model's next T_sc is `t_sc_next_c`: the highest of `bounds_c` when the plan asks for
+/// the coil all but off (T_cs ≥ T_mix and T_sc,k+1 within `margin_k` of T_mix; the plant's
+/// coil loop closes its valve only well above its entering air, docs/design.md §8.1), else
+/// the plan's.
+pub fn coil_off_setpoint_c(
+    t_cs_c: f64,
+    t_mix_c: f64,
+    t_sc_next_c: f64,
+    margin_k: f64,
+    bounds_c: (f64, f64),
+) -> f64 {
+    if t_cs_c >= t_mix_c && t_mix_c - t_sc_next_c <= margin_k {
+        bounds_c.1
+    } else {
+        t_cs_c
     }
 }
 

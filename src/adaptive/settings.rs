@@ -32,6 +32,12 @@ pub struct AdaptiveSettings {
     /// before it: the constant `mpc.comfort_backoff_k`).
     #[serde(default)]
     pub backoff: BackoffRule,
+    /// With the setpoint itself as the cooling input: a plan whose T_cs,0 is above T_mix,0
+    /// and whose model T_sc,1 is within this many K of T_mix,0 (the coil all but off)
+    /// applies the highest setpoint instead, closing the plant's valve (docs/design.md
+    /// §8.1). `None` (the default, and in older states): the plan's T_cs.
+    #[serde(default)]
+    pub coil_off_margin_k: Option<f64>,
 }
 
 impl Default for AdaptiveSettings {
@@ -47,6 +53,7 @@ impl Default for AdaptiveSettings {
             },
             identification: Identification::default(),
             backoff: BackoffRule::Constant,
+            coil_off_margin_k: None,
         }
     }
 }

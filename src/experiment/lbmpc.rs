@@ -172,6 +172,7 @@ impl MheIdentification {
                 excitation: Excitation::Multisine(self.excitation.clone()),
             },
             backoff: BackoffRule::Constant,
+            coil_off_margin_k: None,
         }
     }
 }
@@ -320,6 +321,16 @@ impl LbmpcController {
             recorder: InstanceRecorder::new(setup, ModelKind::Learned { spec }, "lbmpc")?,
             ctl,
         })
+    }
+
+    /// The same LBMPC closing the coil whenever its plan asks for it all but off (see
+    /// [`AdaptiveController::with_coil_off_margin`]).
+    pub fn with_coil_off_margin(mut self, margin_k: f64) -> Result<Self, ControllerError> {
+        self.ctl = self
+            .ctl
+            .with_coil_off_margin(margin_k)
+            .map_err(|e| ControllerError::Other(Box::new(e)))?;
+        Ok(self)
     }
 
     /// The same LBMPC narrowing its comfort band by `rule` (see
