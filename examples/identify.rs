@@ -28,6 +28,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+use lbmpc::adaptive::MONOTONE_SETPOINTS_DEFAULT;
 use lbmpc::building::Building;
 use lbmpc::excitation::{ExcitationRange, Multisine};
 use lbmpc::experiment::MonthDay;
@@ -57,6 +58,15 @@ struct Cli {
     /// setpoint above the mixed air means coil off; pair it with LBMPC's T_cs tie-break).
     #[arg(long, default_value_t = CoolingInput::default())]
     cooling_input: CoolingInput,
+    /// Keep every network non-decreasing in its setpoint (docs/design.md §5.3): a higher
+    /// T_cs never cools more, a higher T_zs,i never reheats less (`false`: unconstrained
+    /// weights, as in the paper).
+    #[arg(long, default_value_t = MONOTONE_SETPOINTS_DEFAULT, action = clap::ArgAction::Set)]
+    monotone_setpoints: bool,
+    /// Hidden tanh neurons per network of the learned model (docs/design.md §5.3), 1-16.
+    #[arg(long, default_value_t = LearnedModelSpec::DEFAULT_HIDDEN as u16,
+          value_parser = clap::value_parser!(u16).range(1..=lbmpc::model::mlp::MAX_HIDDEN as i64))]
+    hidden: u16,
     /// The T_cs range of the excitation (docs/design.md §10.1): wide (default, 11-30 °C) or
     /// paper (11-24 °C).
     #[arg(long, default_value_t = ExcitationRange::Wide)]
@@ -195,6 +205,8 @@ struct Args {
     form: MapForm,
     zone: ZoneForm,
     cooling_input: CoolingInput,
+    monotone_setpoints: bool,
+    hidden: usize,
     excitation: ExcitationRange,
     days: f64,
     seed: u64,
@@ -247,6 +259,8 @@ impl TryFrom<Cli> for Args {
             form: c.form,
             zone: c.zone,
             cooling_input: c.cooling_input,
+            monotone_setpoints: c.monotone_setpoints,
+            hidden: usize::from(c.hidden),
             excitation: c.excitation,
             days: c.days,
             seed: c.seed,
@@ -273,7 +287,9 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
     let site = Site::new(weather.clone(), building.clone())?;
     let model = LearnedModel::new(
         LearnedModelSpec::from_building_with(&building, a.form, a.zone)
-            .with_cooling_input(a.cooling_input),
+            .with_cooling_input(a.cooling_input)
+            .with_monotone_setpoints(a.monotone_setpoints)
+            .with_hidden(a.hidden),
     )?;
     let dt_s = a.settings.dt_s;
     let t_start = Calendar::t_s_of_date(a.start.0, a.start.1).ok_or("bad --start date")?;
@@ -285,10 +301,12 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
         a.excitation.settings(),
     )?;
     println!(
-        "identify: form {:?}, zone {}, cooling input {}, excitation {}, {} days from {:02}-{:02}, parameter seed {}, plant seed {}, excitation seed {}, weather {}{}",
+        "identify: form {:?}, zone {}, cooling input {}, monotone setpoints {}, {} neurons, excitation {}, {} days from {:02}-{:02}, parameter seed {}, plant seed {}, excitation seed {}, weather {}{}",
         a.form,
         a.zone,
         a.cooling_input,
+        a.monotone_setpoints,
+        a.hidden,
         a.excitation,
         a.days,
         a.start.0,

@@ -45,7 +45,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use lbmpc::adaptive::{BackoffChoice, OfflineStart};
+use lbmpc::adaptive::{BackoffChoice, OfflineStart, MONOTONE_SETPOINTS_DEFAULT};
 use lbmpc::excitation::ExcitationRange;
 use lbmpc::experiment::{
     run_experiment, BuildingSource, Console, ControllerSetup, EventSink, ExperimentConfig,
@@ -56,7 +56,7 @@ use lbmpc::experiment::{
 use lbmpc::identification::BmsLog;
 use lbmpc::mhe::{MheDefences, MheSettings};
 use lbmpc::model::learned::ParamGroup;
-use lbmpc::model::{CoolingInput, MapForm, ZoneForm};
+use lbmpc::model::{CoolingInput, LearnedModelSpec, MapForm, ZoneForm};
 use lbmpc::mpc::MpcSettings;
 use lbmpc::nlp::LinearSolver;
 
@@ -184,6 +184,15 @@ struct Args {
     /// setpoint above the mixed air means coil off; pair it with LBMPC's T_cs tie-break).
     #[arg(long, default_value_t = CoolingInput::default())]
     cooling_input: CoolingInput,
+    /// Keep every network non-decreasing in its setpoint (docs/design.md §5.3): a higher
+    /// T_cs never cools more, a higher T_zs,i never reheats less (`false`: unconstrained
+    /// weights, as in the paper).
+    #[arg(long, default_value_t = MONOTONE_SETPOINTS_DEFAULT, action = clap::ArgAction::Set)]
+    monotone_setpoints: bool,
+    /// Hidden tanh neurons per network of the learned model (docs/design.md §5.3), 1-16.
+    #[arg(long, default_value_t = LearnedModelSpec::DEFAULT_HIDDEN as u16,
+          value_parser = clap::value_parser!(u16).range(1..=lbmpc::model::mlp::MAX_HIDDEN as i64))]
+    hidden: u16,
     /// The identification's T_cs excitation (docs/design.md §10.1), which is also LBMPC's
     /// T_cs range: wide (default, 11-30 °C, the MPC's whole range) or paper (11-24 °C).
     #[arg(long, default_value_t = ExcitationRange::Wide)]
@@ -668,6 +677,8 @@ fn main() -> ExitCode {
         form,
         zone: args.zone,
         cooling_input: args.cooling_input,
+        monotone_setpoints: args.monotone_setpoints,
+        hidden: usize::from(args.hidden),
         settings: {
             let mut mhe = MheSettings {
                 defences,

@@ -261,6 +261,36 @@ fn bad_input_to_the_controller_is_a_clear_error() {
     );
     assert!(e.to_string().contains("`capped-setpoint`"), "{e}");
 
+    // And settings that disagree with the model on monotone setpoint responses (a saved
+    // state records them; the bounds are the MHE's).
+    let spec = LearnedModelSpec::from_building_with(&building, MapForm::Bounded, ZoneForm::TwoNode);
+    let flipped = !AdaptiveSettings::default().monotone_setpoints;
+    let other = LearnedModel::new(spec.with_monotone_setpoints(flipped)).unwrap();
+    let p0 = other.random_params(1);
+    let e = AdaptiveController::from_parts(other, AdaptiveSettings::default(), p0, 1)
+        .err()
+        .unwrap();
+    assert!(
+        matches!(&e, AdaptiveError::SpecMismatch { field: "monotone_setpoints", model, .. } if *model == flipped.to_string()),
+        "{e}"
+    );
+    assert!(e.to_string().contains("monotone_setpoints"), "{e}");
+    // And on the networks' size.
+    let spec = LearnedModelSpec::from_building_with(&building, MapForm::Bounded, ZoneForm::TwoNode);
+    let wider = LearnedModel::new(spec.with_hidden(5)).unwrap();
+    let p0 = wider.random_params(1);
+    let e = AdaptiveController::from_parts(wider, AdaptiveSettings::default(), p0, 1)
+        .err()
+        .unwrap();
+    assert!(
+        matches!(&e, AdaptiveError::SpecMismatch { field: "hidden", settings, model } if settings == "3" && model == "5"),
+        "{e}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "the settings say hidden = 3, the model has 5"
+    );
+
     // The MPC's planning input is refused for identification even when the settings agree:
     // measured setpoints are not capped.
     let planning = LearnedModel::new(

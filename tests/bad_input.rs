@@ -702,6 +702,21 @@ fn unknown_options_and_bad_values_exit_with_2() {
         ),
         (
             "identify",
+            &["--hidden", "0"],
+            &["--hidden", "'0'", "1..=16"],
+        ),
+        (
+            "paper_comparison",
+            &["--hidden", "17"],
+            &["--hidden", "'17'", "1..=16"],
+        ),
+        (
+            "identify",
+            &["--monotone-setpoints", "yes"],
+            &["--monotone-setpoints", "'yes'"],
+        ),
+        (
+            "identify",
             &["--bogus", "1"],
             &["unexpected argument '--bogus'"],
         ),

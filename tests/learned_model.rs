@@ -227,9 +227,15 @@ fn spec_round_trips_through_json_with_defaults() {
     assert_eq!(spec.hold, SupplyHold::FirstOrder);
     assert_eq!(spec.hidden, 3);
     assert_eq!(spec.delta_t_h_k, 25.0);
+    // Files written before the monotone bounds existed were identified without them.
+    assert!(!spec.monotone_setpoints);
     let back: LearnedModelSpec =
         serde_json::from_str(&serde_json::to_string(&spec).unwrap()).unwrap();
     assert_eq!(back, spec);
+    let monotone = spec.clone().with_monotone_setpoints(true);
+    let back: LearnedModelSpec =
+        serde_json::from_str(&serde_json::to_string(&monotone).unwrap()).unwrap();
+    assert!(back.monotone_setpoints);
     let zone_aware: MapForm = serde_json::from_str(r#""zone-aware""#).unwrap();
     assert_eq!(zone_aware, MapForm::ZoneAware);
     // The flags' names (FromStr, Display) are serde's, and an unknown one is an error.
@@ -1023,4 +1029,87 @@ fn a_stiff_identified_model_still_simulates_stably() {
         lbmpc::identification::reference_params(&m, &lbmpc::building::Building::office5()).unwrap();
     let h_ref = lbmpc::transcription::CollocationModel::stable_step_s(&m, &p_ref).unwrap();
     assert!(h_ref > 100.0, "reference bound {h_ref} s");
+}
+
+/// `model` with its networks kept non-decreasing in their setpoints or not.
+fn with_monotone(model: &LearnedModel, monotone: bool) -> LearnedModel {
+    let mut spec = model.spec().clone();
+    spec.monotone_setpoints = monotone;
+    LearnedModel::new(spec).unwrap()
+}
+
+/// The largest drop of the next T_sc as T_cs rises, and of any next T_sh,i as T_zs,i rises,
+/// over a 10-35 °C grid of setpoints at the point z (K; ≤ 0 for monotone maps).
+fn largest_setpoint_drop_k(m: &LearnedModel, z: &[f64], d: &[f64]) -> f64 {
+    let n = m.n_zones();
+    let t_cs = m.states().len();
+    let mut worst = f64::NEG_INFINITY;
+    for out in 0..=n {
+        let var = if out == 0 { t_cs } else { t_cs + out };
+        let mut z = z.to_vec();
+        let mut prev: Option<f64> = None;
+        for step in 0..=50 {
+            z[var] = 10.0 + 0.5 * f64::from(step);
+            let mut y = vec![0.0; n + 1];
+            m.discrete().eval(&z, d, &mut y);
+            if let Some(p) = prev {
+                worst = worst.max(p - y[out]);
+            }
+            prev = Some(y[out]);
+        }
+    }
+    worst
+}
+
+#[test]
+fn monotone_setpoints_bound_the_sign_weights_and_order_the_maps() {
+    // A higher T_cs never cools more, a higher T_zs,i never reheats less: W1[h][2] ≥ 0 and
+    // w2[h] ≥ 0 in every network (the setpoint is each net's third input), nothing else.
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    let models = [
+        office5(MapForm::Bounded, SupplyHold::FirstOrder),
+        office5(MapForm::Paper, SupplyHold::FirstOrder),
+        office5_two_node(MapForm::Bounded, SupplyHold::FirstOrder),
+    ];
+    for base in &models {
+        let (free, mono) = (with_monotone(base, false), with_monotone(base, true));
+        let form = base.spec().form;
+        let names = mono.param_names();
+        let ((lo_m, hi_m), (lo_f, hi_f)) = (mono.param_bounds(), free.param_bounds());
+        assert_eq!(hi_m, hi_f);
+        let changed: Vec<&String> = (0..names.len())
+            .filter(|&j| lo_m[j] != lo_f[j])
+            .map(|j| &names[j])
+            .collect();
+        assert_eq!(changed.len(), 6 * 2 * 3, "{form:?}: {changed:?}");
+        for name in &changed {
+            assert!(
+                (name.contains(".W1[") && name.ends_with(",2]")) || name.contains(".w2["),
+                "{form:?}: {name} is bounded"
+            );
+        }
+        assert!(mono
+            .monotone_params()
+            .iter()
+            .all(|&j| lo_m[j] == 0.0 && lo_f[j] == -20.0));
+        assert!(free.monotone_params().is_empty());
+
+        let mut free_drop: f64 = 0.0;
+        for seed in 0..12 {
+            let p = mono.random_params(100 + seed);
+            assert!((0..p.len()).all(|j| lo_m[j] <= p[j] && p[j] <= hi_m[j]));
+            let z = discrete_point(&mono, &mut rng, &p);
+            let d = disturbance(&mut rng, 5);
+            let drop = largest_setpoint_drop_k(&mono, &z, &d);
+            assert!(drop <= 1e-12, "{form:?} seed {seed}: drops {drop} K");
+            let p_free = free.random_params(100 + seed);
+            let z_free = discrete_point(&free, &mut rng, &p_free);
+            free_drop = free_drop.max(largest_setpoint_drop_k(&free, &z_free, &d));
+        }
+        // Without the bounds the random networks do fall as the setpoint rises.
+        assert!(
+            free_drop > 0.01,
+            "{form:?}: unconstrained maps were monotone too"
+        );
+    }
 }

@@ -46,7 +46,9 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 pub use backoff::{BackoffChoice, BackoffRule, EarnedBackoff, PredictionErrors};
-pub use settings::{AdaptiveSettings, Excitation, Identification, IterationLimits};
+pub use settings::{
+    AdaptiveSettings, Excitation, Identification, IterationLimits, MONOTONE_SETPOINTS_DEFAULT,
+};
 pub use state::{AdaptiveState, ADAPTIVE_STATE_SCHEMA};
 pub use trust_region::InputRange;
 
@@ -173,6 +175,16 @@ pub enum AdaptiveError {
         /// The model's.
         model: CoolingInput,
     },
+    /// The settings and the model disagree on a network setting of the spec.
+    #[error("the settings say {field} = {settings}, the model has {model}")]
+    SpecMismatch {
+        /// The field, as named in `AdaptiveSettings` and `LearnedModelSpec`.
+        field: &'static str,
+        /// The settings' value.
+        settings: String,
+        /// The model's.
+        model: String,
+    },
     /// The model's cooling input is the MPC's planning input, which measured setpoints
     /// are not (identify with `capped-setpoint`).
     #[error("cooling input `{0}` is the MPC's planning input, not one to identify with: use capped-setpoint")]
@@ -224,7 +236,9 @@ impl AdaptiveController {
     ) -> Result<Self, AdaptiveError> {
         let model = LearnedModel::new(
             LearnedModelSpec::from_building_with(building, settings.form, settings.zone)
-                .with_cooling_input(settings.cooling_input),
+                .with_cooling_input(settings.cooling_input)
+                .with_monotone_setpoints(settings.monotone_setpoints)
+                .with_hidden(settings.hidden),
         )?;
         let p0 = model.random_params(seed);
         Self::from_parts(model, settings, p0, seed)
@@ -242,7 +256,9 @@ impl AdaptiveController {
     ) -> Result<(Self, OfflineFit), AdaptiveError> {
         let model = LearnedModel::new(
             LearnedModelSpec::from_building_with(building, settings.form, settings.zone)
-                .with_cooling_input(settings.cooling_input),
+                .with_cooling_input(settings.cooling_input)
+                .with_monotone_setpoints(settings.monotone_setpoints)
+                .with_hidden(settings.hidden),
         )?;
         let p0 = model.random_params(seed);
         let fit = offline_fit(
@@ -280,6 +296,27 @@ impl AdaptiveController {
                 settings: settings.cooling_input,
                 model: spec.cooling_input,
             });
+        }
+        let mismatch = |field, settings: String, model: String| {
+            (settings != model).then_some(AdaptiveError::SpecMismatch {
+                field,
+                settings,
+                model,
+            })
+        };
+        if let Some(e) = mismatch(
+            "monotone_setpoints",
+            settings.monotone_setpoints.to_string(),
+            spec.monotone_setpoints.to_string(),
+        )
+        .or_else(|| {
+            mismatch(
+                "hidden",
+                settings.hidden.to_string(),
+                spec.hidden.to_string(),
+            )
+        }) {
+            return Err(e);
         }
         let mhe = MovingHorizonEstimator::new(model.clone(), settings.mhe.clone(), p0)?;
         let input_range = initial_range(&settings);

@@ -5,10 +5,18 @@ use serde::{Deserialize, Serialize};
 
 use crate::excitation::MultisineSettings;
 use crate::mhe::MheSettings;
-use crate::model::{CoolingInput, MapForm, ZoneForm};
+use crate::model::{CoolingInput, LearnedModelSpec, MapForm, ZoneForm};
 use crate::mpc::MpcSettings;
 
 use super::BackoffRule;
+
+/// Whether a new controller keeps its networks monotone in their setpoints
+/// (docs/design.md §5.3).
+pub const MONOTONE_SETPOINTS_DEFAULT: bool = false;
+
+fn default_hidden() -> usize {
+    LearnedModelSpec::DEFAULT_HIDDEN
+}
 
 /// Settings of the adaptive controller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -21,6 +29,14 @@ pub struct AdaptiveSettings {
     /// The cooling network's setpoint input (absent in older states: the setpoint itself).
     #[serde(default)]
     pub cooling_input: CoolingInput,
+    /// Whether the networks are kept non-decreasing in their setpoints
+    /// (`LearnedModelSpec::monotone_setpoints`; absent in older states: no).
+    #[serde(default)]
+    pub monotone_setpoints: bool,
+    /// Hidden tanh neurons per network (`LearnedModelSpec::hidden`; absent in older
+    /// states: 3).
+    #[serde(default = "default_hidden")]
+    pub hidden: usize,
     /// The estimator.
     pub mhe: MheSettings,
     /// The economic MPC. Its input bounds are narrowed to the identification's trust
@@ -46,6 +62,8 @@ impl Default for AdaptiveSettings {
             form: MapForm::Bounded,
             zone: ZoneForm::default(),
             cooling_input: CoolingInput::default(),
+            monotone_setpoints: MONOTONE_SETPOINTS_DEFAULT,
+            hidden: default_hidden(),
             mhe: MheSettings::default(),
             mpc: MpcSettings {
                 comfort_backoff_k: MpcSettings::LEARNED_COMFORT_BACKOFF_K,

@@ -13,12 +13,12 @@ use super::{
 };
 use crate::adaptive::{
     AdaptiveController, AdaptiveSettings, BackoffRule, BmsSample, Excitation, Identification,
-    IterationLimits, OfflineStart,
+    IterationLimits, OfflineStart, MONOTONE_SETPOINTS_DEFAULT,
 };
 use crate::excitation::MultisineSettings;
 use crate::identification::{IdentificationConfig, IdentificationScorer, ScoredSample};
 use crate::mhe::{DefenceCounts, MheEstimate, MheSettings};
-use crate::model::{CoolingInput, MapForm, ZoneForm};
+use crate::model::{CoolingInput, LearnedModelSpec, MapForm, ZoneForm};
 use crate::mpc::{ModelKind, MpcInput, MpcSettings};
 use crate::plant::{PlantMeasurement, Simulator};
 
@@ -128,6 +128,10 @@ pub struct MheIdentification {
     pub zone: ZoneForm,
     /// The cooling network's setpoint input (docs/design.md §5.4).
     pub cooling_input: CoolingInput,
+    /// Whether the networks are kept monotone in their setpoints (docs/design.md §5.3).
+    pub monotone_setpoints: bool,
+    /// Hidden tanh neurons per network.
+    pub hidden: usize,
     /// MHE settings.
     pub settings: MheSettings,
     /// The multisine of the phase (its T_cs range is also LBMPC's trust region).
@@ -143,6 +147,8 @@ impl Default for MheIdentification {
             form: MapForm::Bounded,
             zone: ZoneForm::default(),
             cooling_input: CoolingInput::default(),
+            monotone_setpoints: MONOTONE_SETPOINTS_DEFAULT,
+            hidden: LearnedModelSpec::DEFAULT_HIDDEN,
             settings: MheSettings::default(),
             excitation: MultisineSettings::default(),
             offline: None,
@@ -165,6 +171,8 @@ impl MheIdentification {
             form: self.form,
             zone: self.zone,
             cooling_input: self.cooling_input,
+            monotone_setpoints: self.monotone_setpoints,
+            hidden: self.hidden,
             mhe: self.settings.clone(),
             mpc: LbmpcController::default_settings(),
             identification: Identification {

@@ -234,6 +234,13 @@ pub struct IdentificationReport {
     /// The cooling network's setpoint input (absent in older reports: the setpoint).
     #[serde(default)]
     pub cooling_input: crate::model::CoolingInput,
+    /// Whether the networks were kept monotone in their setpoints (absent in older
+    /// reports: no).
+    #[serde(default)]
+    pub monotone_setpoints: bool,
+    /// Hidden neurons per network (absent in older reports: 3).
+    #[serde(default = "default_hidden")]
+    pub hidden: usize,
     /// Samples run.
     pub samples: usize,
     /// Prediction horizon H.
@@ -336,4 +343,8 @@ pub fn run_identification(
         u_prev = Some(u);
     }
     Ok(scorer.finish(mhe.params().to_vec()))
+}
+
+fn default_hidden() -> usize {
+    crate::model::LearnedModelSpec::DEFAULT_HIDDEN
 }

@@ -171,6 +171,8 @@ impl IdentificationScorer {
             form: self.model.spec().form,
             zone: self.model.spec().zone,
             cooling_input: self.model.spec().cooling_input,
+            monotone_setpoints: self.model.spec().monotone_setpoints,
+            hidden: self.model.spec().hidden,
             samples: self.k,
             prediction_horizon: c.prediction_horizon,
             convergence_threshold_k: c.convergence_threshold_k,

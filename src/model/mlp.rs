@@ -85,6 +85,15 @@ impl Mlp {
         self.n_inputs + self.n_params()
     }
 
+    /// Weight indices (from the first weight, not stacked) that keep the network
+    /// non-decreasing in input m when they are all ≥ 0: `W1[h][m]` and `w2[h]` for every h.
+    /// Flipping the signs of a neuron's W1 row, b1 and w2 leaves the network unchanged
+    /// (tanh is odd), so w2 ≥ 0 costs nothing; `W1[h][m]` ≥ 0 is the constraint.
+    pub fn monotone_weights(&self, m: usize) -> impl Iterator<Item = usize> + '_ {
+        let k = self.n_inputs;
+        (0..self.hidden).flat_map(move |h| [h * k + m, self.hidden * (k + 1) + h])
+    }
+
     /// Stacked index of `W1[h][m]`.
     pub fn w1_index(&self, h: usize, m: usize) -> usize {
         self.n_inputs + h * self.n_inputs + m

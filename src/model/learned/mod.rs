@@ -279,7 +279,7 @@ pub enum SupplyHold {
 }
 
 fn default_hidden() -> usize {
-    3
+    LearnedModelSpec::DEFAULT_HIDDEN
 }
 
 fn default_delta_t_h_k() -> f64 {
@@ -319,12 +319,32 @@ pub struct LearnedModelSpec {
     /// The cooling network's setpoint input (absent in older files: T_cs itself).
     #[serde(default)]
     pub cooling_input: CoolingInput,
+    /// Whether every network is kept non-decreasing in its setpoint input (T_cs for the
+    /// cooling net, T_zs,i for reheat net i) by sign bounds on its weights; absent in older
+    /// files: unconstrained.
+    #[serde(default)]
+    pub monotone_setpoints: bool,
 }
 
 impl LearnedModelSpec {
     /// The same spec with the cooling network's input `input`.
     pub fn with_cooling_input(mut self, input: CoolingInput) -> LearnedModelSpec {
         self.cooling_input = input;
+        self
+    }
+
+    /// Hidden neurons per network of a spec that names none.
+    pub const DEFAULT_HIDDEN: usize = 3;
+
+    /// The same spec with `hidden` tanh neurons per network.
+    pub fn with_hidden(mut self, hidden: usize) -> LearnedModelSpec {
+        self.hidden = hidden;
+        self
+    }
+
+    /// The same spec with its networks kept non-decreasing in their setpoints or not.
+    pub fn with_monotone_setpoints(mut self, monotone: bool) -> LearnedModelSpec {
+        self.monotone_setpoints = monotone;
         self
     }
 
@@ -349,6 +369,7 @@ impl LearnedModelSpec {
             zone: ZoneForm::OneNode,
             floor_areas_m2: Vec::new(),
             cooling_input: CoolingInput::default(),
+            monotone_setpoints: false,
         }
     }
 }

@@ -216,7 +216,7 @@ impl LearnedModel {
     /// Lower and upper bounds of every parameter, in p order: the group's, with U_am's
     /// lower bound raised to [`U_AM_MIN_KW_PER_M2_K`] times the zone's floor area.
     pub fn param_bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        (0..self.layout.n_params)
+        let (mut lo, hi): (Vec<f64>, Vec<f64>) = (0..self.layout.n_params)
             .map(|j| {
                 let g = self.layout.group(j);
                 let (lo, hi) = g.bounds();
@@ -226,7 +226,36 @@ impl LearnedModel {
                     (lo, hi)
                 }
             })
-            .unzip()
+            .unzip();
+        for j in self.monotone_params() {
+            lo[j] = 0.0;
+        }
+        (lo, hi)
+    }
+
+    /// The network weights held ≥ 0 when the spec asks for monotone setpoint responses
+    /// (`LearnedModelSpec::monotone_setpoints`; empty otherwise): for the cooling net and
+    /// every reheat net, the weights that make it non-decreasing in its setpoint input
+    /// ([`Mlp::monotone_weights`]), so that a higher T_cs never cools more and a higher
+    /// T_zs,i never reheats less (docs/design.md §5.3).
+    pub fn monotone_params(&self) -> Vec<usize> {
+        if !self.spec.monotone_setpoints {
+            return Vec::new();
+        }
+        let l = &self.layout;
+        let mut idx: Vec<usize> = self
+            .cooling_net
+            .monotone_weights(SETPOINT_INPUT)
+            .map(|w| l.cooling_net + w)
+            .collect();
+        for i in 0..l.n_zones {
+            idx.extend(
+                self.reheat_net
+                    .monotone_weights(SETPOINT_INPUT)
+                    .map(|w| l.reheat_net(i) + w),
+            );
+        }
+        idx
     }
 
     /// Readable name of every parameter, e.g. `C[2]`, `U[0-4]`, `U_amb[1]`, `A[3]`,
@@ -258,7 +287,7 @@ impl LearnedModel {
     /// scaled by each zone's floor area, then clamped into [`param_bounds`](Self::param_bounds)).
     pub fn random_params_with<R: Rng + ?Sized>(&self, rng: &mut R) -> Vec<f64> {
         let (lo, hi) = self.param_bounds();
-        (0..self.layout.n_params)
+        let mut p: Vec<f64> = (0..self.layout.n_params)
             .map(|j| {
                 let g = self.layout.group(j);
                 let v = g.sample(rng);
@@ -268,9 +297,18 @@ impl LearnedModel {
                     v
                 }
             })
-            .collect()
+            .collect();
+        // A sign-bounded weight keeps the magnitude of its draw.
+        for j in self.monotone_params() {
+            p[j] = p[j].abs();
+        }
+        p
     }
 }
+
+/// Position of the setpoint among every network's inputs: (T_mix, T_sc, T_cs) for the
+/// cooling net, (T_sh,i, T_sc, T_zs,i[, T_z,i]) for a reheat net (docs/design.md §5.4).
+pub const SETPOINT_INPUT: usize = 2;
 
 fn push_net_names(names: &mut Vec<String>, prefix: &str, net: &Mlp) {
     for h in 0..net.hidden() {
