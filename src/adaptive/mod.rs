@@ -59,8 +59,7 @@ use crate::identification::{offline_fit, BmsLog, IdentificationError, OfflineFit
 use crate::mhe::{DefenceCounts, MheError, MheEstimate, MovingHorizonEstimator};
 use crate::model::learned::Measured;
 use crate::model::{
-    capped_setpoint_c, setpoint_for_capped_c, CoolingInput, LearnedModel, LearnedModelSpec,
-    MapForm, ZoneForm,
+    capped_setpoint_c, setpoint_for_capped_c, CoolingInput, LearnedModel, MapForm, ZoneForm,
 };
 use crate::mpc::{
     narrow_band, EconomicMpc, InputSource, MpcError, MpcForecast, MpcInput, MpcSettings, MpcStep,
@@ -209,6 +208,18 @@ pub struct OfflineStart {
     pub passes: usize,
 }
 
+fn spec_mismatch(
+    field: &'static str,
+    settings: impl std::fmt::Display,
+    model: impl std::fmt::Display,
+) -> AdaptiveError {
+    AdaptiveError::SpecMismatch {
+        field,
+        settings: settings.to_string(),
+        model: model.to_string(),
+    }
+}
+
 /// MHE + economic MPC on the learned model, one call per sample. A clone continues
 /// exactly like the original.
 #[derive(Clone)]
@@ -234,12 +245,7 @@ impl AdaptiveController {
         settings: AdaptiveSettings,
         seed: u64,
     ) -> Result<Self, AdaptiveError> {
-        let model = LearnedModel::new(
-            LearnedModelSpec::from_building_with(building, settings.form, settings.zone)
-                .with_cooling_input(settings.cooling_input)
-                .with_monotone_setpoints(settings.monotone_setpoints)
-                .with_hidden(settings.hidden),
-        )?;
+        let model = LearnedModel::new(settings.model_spec(building))?;
         let p0 = model.random_params(seed);
         Self::from_parts(model, settings, p0, seed)
     }
@@ -254,12 +260,7 @@ impl AdaptiveController {
         offline: &OfflineStart,
         disturbance: &dyn Fn(f64) -> Vec<f64>,
     ) -> Result<(Self, OfflineFit), AdaptiveError> {
-        let model = LearnedModel::new(
-            LearnedModelSpec::from_building_with(building, settings.form, settings.zone)
-                .with_cooling_input(settings.cooling_input)
-                .with_monotone_setpoints(settings.monotone_setpoints)
-                .with_hidden(settings.hidden),
-        )?;
+        let model = LearnedModel::new(settings.model_spec(building))?;
         let p0 = model.random_params(seed);
         let fit = offline_fit(
             &model,
@@ -297,26 +298,15 @@ impl AdaptiveController {
                 model: spec.cooling_input,
             });
         }
-        let mismatch = |field, settings: String, model: String| {
-            (settings != model).then_some(AdaptiveError::SpecMismatch {
-                field,
-                settings,
-                model,
-            })
-        };
-        if let Some(e) = mismatch(
-            "monotone_setpoints",
-            settings.monotone_setpoints.to_string(),
-            spec.monotone_setpoints.to_string(),
-        )
-        .or_else(|| {
-            mismatch(
-                "hidden",
-                settings.hidden.to_string(),
-                spec.hidden.to_string(),
-            )
-        }) {
-            return Err(e);
+        if settings.monotone_setpoints != spec.monotone_setpoints {
+            return Err(spec_mismatch(
+                "monotone_setpoints",
+                settings.monotone_setpoints,
+                spec.monotone_setpoints,
+            ));
+        }
+        if settings.hidden != spec.hidden {
+            return Err(spec_mismatch("hidden", settings.hidden, spec.hidden));
         }
         let mhe = MovingHorizonEstimator::new(model.clone(), settings.mhe.clone(), p0)?;
         let input_range = initial_range(&settings);

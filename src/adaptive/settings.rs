@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::building::Building;
 use crate::excitation::MultisineSettings;
 use crate::mhe::MheSettings;
 use crate::model::{CoolingInput, LearnedModelSpec, MapForm, ZoneForm};
@@ -13,10 +14,6 @@ use super::BackoffRule;
 /// Whether a new controller keeps its networks monotone in their setpoints
 /// (docs/design.md §5.3).
 pub const MONOTONE_SETPOINTS_DEFAULT: bool = false;
-
-fn default_hidden() -> usize {
-    LearnedModelSpec::DEFAULT_HIDDEN
-}
 
 /// Settings of the adaptive controller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -35,7 +32,7 @@ pub struct AdaptiveSettings {
     pub monotone_setpoints: bool,
     /// Hidden tanh neurons per network (`LearnedModelSpec::hidden`; absent in older
     /// states: 3).
-    #[serde(default = "default_hidden")]
+    #[serde(default = "crate::model::learned::default_hidden")]
     pub hidden: usize,
     /// The estimator.
     pub mhe: MheSettings,
@@ -56,6 +53,17 @@ pub struct AdaptiveSettings {
     pub coil_off_margin_k: Option<f64>,
 }
 
+impl AdaptiveSettings {
+    /// The learned model's spec for `building` under these settings (form, zone, cooling
+    /// input, monotone bounds, network size).
+    pub fn model_spec(&self, building: &Building) -> LearnedModelSpec {
+        LearnedModelSpec::from_building_with(building, self.form, self.zone)
+            .with_cooling_input(self.cooling_input)
+            .with_monotone_setpoints(self.monotone_setpoints)
+            .with_hidden(self.hidden)
+    }
+}
+
 impl Default for AdaptiveSettings {
     fn default() -> Self {
         Self {
@@ -63,7 +71,7 @@ impl Default for AdaptiveSettings {
             zone: ZoneForm::default(),
             cooling_input: CoolingInput::default(),
             monotone_setpoints: MONOTONE_SETPOINTS_DEFAULT,
-            hidden: default_hidden(),
+            hidden: LearnedModelSpec::DEFAULT_HIDDEN,
             mhe: MheSettings::default(),
             mpc: MpcSettings {
                 comfort_backoff_k: MpcSettings::LEARNED_COMFORT_BACKOFF_K,

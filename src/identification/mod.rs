@@ -239,7 +239,7 @@ pub struct IdentificationReport {
     #[serde(default)]
     pub monotone_setpoints: bool,
     /// Hidden neurons per network (absent in older reports: 3).
-    #[serde(default = "default_hidden")]
+    #[serde(default = "crate::model::learned::default_hidden")]
     pub hidden: usize,
     /// Samples run.
     pub samples: usize,
@@ -343,8 +343,4 @@ pub fn run_identification(
         u_prev = Some(u);
     }
     Ok(scorer.finish(mhe.params().to_vec()))
-}
-
-fn default_hidden() -> usize {
-    crate::model::LearnedModelSpec::DEFAULT_HIDDEN
 }

@@ -90,8 +90,8 @@ impl Mlp {
     /// Flipping the signs of a neuron's W1 row, b1 and w2 leaves the network unchanged
     /// (tanh is odd), so w2 ≥ 0 costs nothing; `W1[h][m]` ≥ 0 is the constraint.
     pub fn monotone_weights(&self, m: usize) -> impl Iterator<Item = usize> + '_ {
-        let k = self.n_inputs;
-        (0..self.hidden).flat_map(move |h| [h * k + m, self.hidden * (k + 1) + h])
+        let first = self.n_inputs;
+        (0..self.hidden).flat_map(move |h| [self.w1_index(h, m) - first, self.w2_index(h) - first])
     }
 
     /// Stacked index of `W1[h][m]`.

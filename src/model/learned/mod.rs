@@ -278,7 +278,8 @@ pub enum SupplyHold {
     ZeroOrder,
 }
 
-fn default_hidden() -> usize {
+/// Serde's default for `hidden` wherever a file records it (specs, settings, reports).
+pub(crate) fn default_hidden() -> usize {
     LearnedModelSpec::DEFAULT_HIDDEN
 }
 
