@@ -7,7 +7,7 @@
 //!     [--out report.json] [--records records.json]
 //!     [--px 10] [--px-mass 10] [--pw-mass 1000] [--pw-zone 300] [--pw-sc 200] [--pw-sh 4]
 //!     [--pp-c 100] [--pp-cm 100] [--pp-u 100]
-//!     [--pp-a 100] [--pp-fq 1] [--pp-nn 100] [--horizon 24] [--threshold 0.75]
+//!     [--pp-a 100] [--pp-fq 1] [--pp-nn 100] [--idle-hold F[:K]] [--horizon 24] [--threshold 0.75]
 //!     [--offline-start LOG.csv [--offline-passes 2]]
 //!
 //! Prints the convergence step, the 4-hour prediction RMSE of zones, T_sc and T_sh after
@@ -124,6 +124,10 @@ struct Cli {
     /// MHE process-noise weight of the T_sh.
     #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
     pw_sh: Option<f64>,
+    /// The MHE holds a network whose coil is idle over the window: its Pp times F, F or
+    /// F:K (`MheSettings::idle_hold`, docs/design.md §7.5).
+    #[arg(long, value_name = "F[:K]")]
+    idle_hold: Option<lbmpc::mhe::IdleHold>,
     /// MHE parameter weight of the capacitances.
     #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
     pp_c: Option<f64>,
@@ -252,6 +256,9 @@ impl TryFrom<Cli> for Args {
         set(&mut settings.pp.aperture, c.pp_a);
         set(&mut settings.pp.network, c.pp_nn);
         set(&mut settings.pp.gain_share, c.pp_fq);
+        if let Some(hold) = c.idle_hold {
+            settings.idle_hold = hold;
+        }
         settings
             .validate()
             .map_err(|e| format!("MHE settings: {e}"))?;

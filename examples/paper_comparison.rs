@@ -54,7 +54,7 @@ use lbmpc::experiment::{
     WeatherSource, WorkerBoard, SUMMARY_FILE,
 };
 use lbmpc::identification::BmsLog;
-use lbmpc::mhe::{MheDefences, MheSettings};
+use lbmpc::mhe::{IdleHold, MheDefences, MheSettings};
 use lbmpc::model::learned::ParamGroup;
 use lbmpc::model::{CoolingInput, LearnedModelSpec, MapForm, ZoneForm};
 use lbmpc::mpc::MpcSettings;
@@ -219,6 +219,11 @@ struct Args {
     /// conductances, gain shares; defaults in docs/design.md §7.5); repeatable.
     #[arg(long, value_name = "GROUP=W", value_parser = pp_assignment)]
     mhe_pp: Vec<(ParamGroup, f64)>,
+    /// The MHE holds a network whose coil is idle over the window: its Pp times F (1: off),
+    /// a coil being idle when its measured temperature change stays below K (default 1 K);
+    /// F or F:K (docs/design.md §7.5).
+    #[arg(long, value_name = "F[:K]")]
+    mhe_idle_hold: Option<IdleHold>,
     /// Ipopt's linear solver for the solves whose settings name none, i.e. the MPCs':
     /// rust-ldl (this crate's sparse LDLᵀ, the default) or mumps (Debian's Ipopt
     /// default); ma57, ma86, ma97 or pardiso where Ipopt finds them. The MHE's settings
@@ -689,6 +694,9 @@ fn main() -> ExitCode {
             }
             for &(group, w) in &args.mhe_pp {
                 *mhe.pp.get_mut(group) = w;
+            }
+            if let Some(hold) = args.mhe_idle_hold {
+                mhe.idle_hold = hold;
             }
             mhe
         },

@@ -716,6 +716,20 @@ fn unknown_options_and_bad_values_exit_with_2() {
             &["--monotone-setpoints", "'yes'"],
         ),
         (
+            "paper_comparison",
+            &["--mhe-idle-hold", "0.5"],
+            &[
+                "--mhe-idle-hold",
+                "idle_hold.factor = 0.5",
+                "must be finite and >= 1",
+            ],
+        ),
+        (
+            "identify",
+            &["--idle-hold", "100:zero"],
+            &["--idle-hold", "`zero` is not a threshold in K"],
+        ),
+        (
             "identify",
             &["--bogus", "1"],
             &["unexpected argument '--bogus'"],

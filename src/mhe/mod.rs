@@ -12,6 +12,7 @@
 
 mod defences;
 mod groups;
+mod idle_hold;
 mod problem;
 mod settings;
 mod window;
@@ -21,6 +22,7 @@ use std::time::{Duration, Instant};
 
 pub use defences::{DefenceCounts, DefenceState, MheDefences};
 pub use groups::{GroupValues, StateWeights};
+pub use idle_hold::{IdleHold, IdleNetworks};
 pub use problem::MheProblem;
 pub use settings::{MheSettings, SettingsError};
 pub use window::{Window, WindowNode};
@@ -665,11 +667,24 @@ impl MovingHorizonEstimator {
                 nlp.set_quad_weight(q, 0.0);
             }
         }
+        let idle = s.idle_hold.is_on().then(|| {
+            s.idle_hold.idle_networks(
+                &self.model,
+                (0..=intervals).map(|l| {
+                    let node = self.window.node(l);
+                    (node.y.as_slice(), node.d.as_slice())
+                }),
+            )
+        });
         for (j, (&q, &p)) in problem.param_reg.iter().zip(&self.p_hat).enumerate() {
             let g = groups[j];
             let scale = p.abs().max(s.param_floor.get(g));
+            let hold = match &idle {
+                Some(idle) if idle.holds(&self.model, j) => s.idle_hold.factor,
+                _ => 1.0,
+            };
             nlp.set_quad_offset(q, -p);
-            nlp.set_quad_weight(q, s.pp.get(g) / (scale * scale));
+            nlp.set_quad_weight(q, hold * s.pp.get(g) / (scale * scale));
         }
     }
 

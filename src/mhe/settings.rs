@@ -33,6 +33,7 @@ use serde::{Deserialize, Serialize};
 
 use super::defences::MheDefences;
 use super::groups::{GroupValues, StateWeights};
+use super::idle_hold::IdleHold;
 use crate::nlp::{IpoptOptions, LinearSolver, OptionValue};
 
 /// Settings of the MHE. Defaults: docs/design.md §7, tuned as described in the module docs.
@@ -78,6 +79,10 @@ pub struct MheSettings {
     /// Outlier, stuck-sensor and parameter-update defences (issue 9, `defences.rs`).
     #[serde(default)]
     pub defences: MheDefences,
+    /// Holds a network while its coil is idle over the window (`idle_hold.rs`); settings
+    /// saved before it read as off.
+    #[serde(default = "IdleHold::off")]
+    pub idle_hold: IdleHold,
 }
 
 impl Default for MheSettings {
@@ -137,6 +142,7 @@ impl Default for MheSettings {
                 .linear_solver(LinearSolver::Mumps),
             cold_ipopt: default_cold_ipopt(),
             defences: MheDefences::default(),
+            idle_hold: IdleHold::off(),
         }
     }
 }
@@ -233,6 +239,9 @@ impl MheSettings {
             return bad("warm_mu_init", self.warm_mu_init, "must be finite and > 0");
         }
         if let Err((field, value, reason)) = self.defences.validate() {
+            return bad(field, value, reason);
+        }
+        if let Err((field, value, reason)) = self.idle_hold.validate() {
             return bad(field, value, reason);
         }
         Ok(())
