@@ -7,7 +7,8 @@
 //!     [--out report.json] [--records records.json]
 //!     [--px 10] [--px-mass 10] [--pw-mass 1000] [--pw-zone 300] [--pw-sc 200] [--pw-sh 4]
 //!     [--pp-c 100] [--pp-cm 100] [--pp-u 100]
-//!     [--pp-a 100] [--pp-fq 1] [--pp-nn 100] [--idle-hold F[:K]] [--horizon 24] [--threshold 0.75]
+//!     [--pp-a 100] [--pp-fq 1] [--pp-nn 100] [--idle-hold F[:K]] [--memory W]
+//!     [--horizon 24] [--threshold 0.75]
 //!     [--offline-start LOG.csv [--offline-passes 2]]
 //!
 //! Prints the convergence step, the 4-hour prediction RMSE of zones, T_sc and T_sh after
@@ -128,6 +129,9 @@ struct Cli {
     /// F:K (`MheSettings::idle_hold`, docs/design.md §7.5).
     #[arg(long, value_name = "F[:K]")]
     idle_hold: Option<lbmpc::mhe::IdleHold>,
+    /// MHE memory of past cooling transitions: weight W per transition (0: off).
+    #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
+    memory: Option<f64>,
     /// MHE parameter weight of the capacitances.
     #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
     pp_c: Option<f64>,
@@ -258,6 +262,9 @@ impl TryFrom<Cli> for Args {
         set(&mut settings.pp.gain_share, c.pp_fq);
         if let Some(hold) = c.idle_hold {
             settings.idle_hold = hold;
+        }
+        if let Some(w) = c.memory {
+            settings.memory = lbmpc::mhe::TransitionMemory::with_weight(w);
         }
         settings
             .validate()

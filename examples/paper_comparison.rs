@@ -54,7 +54,7 @@ use lbmpc::experiment::{
     WeatherSource, WorkerBoard, SUMMARY_FILE,
 };
 use lbmpc::identification::BmsLog;
-use lbmpc::mhe::{IdleHold, MheDefences, MheSettings};
+use lbmpc::mhe::{IdleHold, MheDefences, MheSettings, TransitionMemory};
 use lbmpc::model::learned::ParamGroup;
 use lbmpc::model::{CoolingInput, LearnedModelSpec, MapForm, ZoneForm};
 use lbmpc::mpc::MpcSettings;
@@ -224,6 +224,11 @@ struct Args {
     /// F or F:K (docs/design.md §7.5).
     #[arg(long, value_name = "F[:K]")]
     mhe_idle_hold: Option<IdleHold>,
+    /// The MHE also fits the cooling map to remembered past transitions, two per 1 K of
+    /// T_cs from 11 to 30 °C, at weight W each, K⁻² (0: off, the default; docs/design.md
+    /// §7.5).
+    #[arg(long, value_name = "W", value_parser = px_weight)]
+    mhe_memory: Option<f64>,
     /// Ipopt's linear solver for the solves whose settings name none, i.e. the MPCs':
     /// rust-ldl (this crate's sparse LDLᵀ, the default) or mumps (Debian's Ipopt
     /// default); ma57, ma86, ma97 or pardiso where Ipopt finds them. The MHE's settings
@@ -697,6 +702,9 @@ fn main() -> ExitCode {
             }
             if let Some(hold) = args.mhe_idle_hold {
                 mhe.idle_hold = hold;
+            }
+            if let Some(w) = args.mhe_memory {
+                mhe.memory = TransitionMemory::with_weight(w);
             }
             mhe
         },

@@ -730,6 +730,16 @@ fn unknown_options_and_bad_values_exit_with_2() {
             &["--idle-hold", "`zero` is not a threshold in K"],
         ),
         (
+            "paper_comparison",
+            &["--mhe-memory=-1"],
+            &["--mhe-memory", "is not a weight"],
+        ),
+        (
+            "identify",
+            &["--memory", "-1"],
+            &["memory.weight", "must be finite and >= 0"],
+        ),
+        (
             "identify",
             &["--bogus", "1"],
             &["unexpected argument '--bogus'"],

@@ -3,7 +3,7 @@
 
 mod mhe_support;
 
-use lbmpc::mhe::{MheProblem, MheSettings};
+use lbmpc::mhe::{MheProblem, MheSettings, TransitionMemory};
 use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
 use lbmpc::nlp::{
     check_derivatives, ipopt_derivative_test, FdSettings, IpoptDerivativeTest, IpoptOptions, Nlp,
@@ -18,8 +18,18 @@ fn loaded_problem(
     intervals: usize,
     seed: u64,
 ) -> (MheProblem, Vec<f64>, Vec<f64>) {
-    let settings = MheSettings::default();
-    let mut p = MheProblem::new(model, &settings, intervals).expect("builds");
+    loaded_problem_with(model, &MheSettings::default(), intervals, seed)
+}
+
+/// As `loaded_problem` with other settings; memory slots (if any) get random transitions
+/// and weights.
+fn loaded_problem_with(
+    model: &LearnedModel,
+    settings: &MheSettings,
+    intervals: usize,
+    seed: u64,
+) -> (MheProblem, Vec<f64>, Vec<f64>) {
+    let mut p = MheProblem::new(model, settings, intervals).expect("builds");
     let n = model.n_zones();
     let (xs, ys) = (model.states(), model.measured());
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -66,6 +76,19 @@ fn loaded_problem(
         p.nlp.set_quad_offset(q, -p0[j] * 1.1);
         p.nlp.set_quad_weight(q, 1.0 + j as f64 * 0.01);
         p.nlp.set_value(src, p0[j]);
+    }
+    for m in &p.memory {
+        let t_mix = rng.random_range(22.0..27.0);
+        let t_sc = rng.random_range(12.0..t_mix);
+        for (&src, v) in m
+            .inputs
+            .iter()
+            .zip([t_mix, t_sc, rng.random_range(11.0..30.0)])
+        {
+            p.nlp.set_value(src, v);
+        }
+        p.nlp.set_value(m.target, rng.random_range(-3.0..1.0));
+        p.nlp.set_quad_weight(m.quad, rng.random_range(1.0..20.0));
     }
     p.nlp.set_guess_from_nodes(&xc, &xd);
     for (src, &v) in p.nlp.layout().params().to_vec().iter().zip(&p0) {
@@ -132,6 +155,45 @@ fn ipopt_derivative_checker_accepts_a_small_window() {
         .expect("derivative test runs");
         assert_eq!(report.errors, 0, "{form:?} {zone}: {:#?}", report.flagged);
     }
+}
+
+#[test]
+fn memory_terms_match_finite_differences_and_ipopt_s_checker() {
+    // The remembered transitions' terms (MheSettings::memory) on the full-size two-node
+    // window, and Ipopt's checker on a small one.
+    let settings = MheSettings {
+        memory: TransitionMemory::with_weight(12.5),
+        ..MheSettings::default()
+    };
+    let model = mhe_support::office5_model_with(MapForm::Bounded, ZoneForm::TwoNode);
+    let (mut p, x, lambda) = loaded_problem_with(&model, &settings, 24, 8);
+    assert_eq!(p.memory.len(), 38);
+    let r = check_derivatives(&mut p.nlp, &x, 1.0, &lambda, &FdSettings::default())
+        .expect("check runs");
+    assert!(r.ok(1e-6, 1e-4), "memory, full size:\n{r}");
+
+    let mut spec = LearnedModelSpec::new(2, vec![(0, 1)], vec![1.0, 1.5], 0.3);
+    spec.zone = ZoneForm::TwoNode;
+    spec.floor_areas_m2 = vec![150.0, 400.0];
+    let small = LearnedModel::new(spec).expect("valid");
+    let settings = MheSettings {
+        memory: TransitionMemory {
+            per_bin: 1,
+            bin_k: 5.0,
+            ..TransitionMemory::with_weight(12.5)
+        },
+        ..MheSettings::default()
+    };
+    let (mut p, x, _) = loaded_problem_with(&small, &settings, 3, 9);
+    assert_eq!(p.memory.len(), 4);
+    let report = ipopt_derivative_test(
+        &mut p.nlp,
+        &x,
+        &IpoptOptions::new(),
+        &IpoptDerivativeTest::default(),
+    )
+    .expect("derivative test runs");
+    assert_eq!(report.errors, 0, "memory: {:#?}", report.flagged);
 }
 
 #[test]

@@ -13,6 +13,7 @@
 mod defences;
 mod groups;
 mod idle_hold;
+mod memory;
 mod problem;
 mod settings;
 mod window;
@@ -23,6 +24,7 @@ use std::time::{Duration, Instant};
 pub use defences::{DefenceCounts, DefenceState, MheDefences};
 pub use groups::{GroupValues, StateWeights};
 pub use idle_hold::{IdleHold, IdleNetworks};
+pub use memory::{MemoryState, ScaledNet, Transition, TransitionMemory};
 pub use problem::MheProblem;
 pub use settings::{MheSettings, SettingsError};
 pub use window::{Window, WindowNode};
@@ -131,6 +133,9 @@ pub struct MheSnapshot {
     /// The defences' state and counters (absent in states saved before them).
     #[serde(default)]
     pub defences: DefenceState,
+    /// The remembered cooling transitions (absent in states saved before them: none).
+    #[serde(default)]
+    pub memory: MemoryState,
 }
 
 /// The moving horizon estimator with its window, cached NLPs and warm start.
@@ -146,6 +151,7 @@ pub struct MovingHorizonEstimator {
     prev_start: usize,
     warm: Option<WarmStart>,
     defence: DefenceState,
+    memory: MemoryState,
 }
 
 impl MovingHorizonEstimator {
@@ -158,6 +164,7 @@ impl MovingHorizonEstimator {
             prev_start: self.prev_start,
             warm: self.warm.clone(),
             defences: self.defence.clone(),
+            memory: self.memory.clone(),
         }
     }
 
@@ -174,6 +181,7 @@ impl MovingHorizonEstimator {
         mhe.prev_start = snapshot.prev_start;
         mhe.warm = snapshot.warm;
         mhe.defence = snapshot.defences;
+        mhe.memory = snapshot.memory;
         Ok(mhe)
     }
 
@@ -199,6 +207,7 @@ impl MovingHorizonEstimator {
             prev_start: 0,
             warm: None,
             defence: DefenceState::default(),
+            memory: MemoryState::default(),
         })
     }
 
@@ -231,6 +240,11 @@ impl MovingHorizonEstimator {
     /// The cached NLP for a window of `intervals` intervals, if it was built.
     pub fn problem(&self, intervals: usize) -> Option<&MheProblem> {
         self.problems.get(&intervals)
+    }
+
+    /// The remembered cooling transitions (`MheSettings::memory`).
+    pub fn memory(&self) -> &MemoryState {
+        &self.memory
     }
 
     /// How often each defence has acted so far.
@@ -306,6 +320,19 @@ impl MovingHorizonEstimator {
         self.defence
             .gate(&defs, &mut y_eff, predicted_y.as_deref(), n);
         let y = y_eff.as_slice();
+        // The transition about to leave a full window goes into the memory.
+        if self.settings.memory.is_on() && self.window.len() == self.settings.horizon + 1 {
+            let (first, second) = (self.window.node(0), self.window.node(1));
+            if let Some(t) = Transition::from_samples(
+                &self.model,
+                &first.y,
+                &first.d,
+                self.window.input(0),
+                &second.y,
+            ) {
+                self.memory.remember(&self.settings.memory, t);
+            }
+        }
         self.window.push(
             WindowNode {
                 y: y.to_vec(),
@@ -369,6 +396,19 @@ impl MovingHorizonEstimator {
         if let Some(m) = max_iter {
             options = options.max_iter(m);
         }
+        // The memory's slacks start on their rows: 10·net_c at p̂ for each slot's inputs.
+        let slack_start: Vec<f64> = {
+            let l = self.model.layout();
+            let theta = &self.p_hat[l.cooling_net..l.cooling_net + l.cooling_params];
+            (0..problem.memory.len())
+                .map(|s| {
+                    10.0 * self
+                        .model
+                        .cooling_net()
+                        .value(&self.memory.inputs_of(s), theta)
+                })
+                .collect()
+        };
         let start = if warm {
             let w = self.warm.as_ref().expect("checked");
             let nlp = &problem.nlp;
@@ -380,6 +420,11 @@ impl MovingHorizonEstimator {
             }
             for &i in nlp.layout().discrete_noise(intervals - 1) {
                 x[i] = 0.0;
+            }
+            for (m, v) in problem.memory.iter().zip(&slack_start) {
+                if let Src::Var(i) = m.slack {
+                    x[i] = *v;
+                }
             }
             StartPoint::Warm(WarmStart {
                 x,
@@ -416,6 +461,9 @@ impl MovingHorizonEstimator {
                 .zip(&self.p_hat)
             {
                 problem.nlp.set_value(*s, v);
+            }
+            for (m, &v) in problem.memory.iter().zip(&slack_start) {
+                problem.nlp.set_value(m.slack, v);
             }
             StartPoint::Cold
         };
@@ -537,6 +585,7 @@ impl MovingHorizonEstimator {
             prev_start: self.prev_start,
             warm: None,
             defence: DefenceState::default(),
+            memory: self.memory.clone(),
         }
     }
 
@@ -666,6 +715,18 @@ impl MovingHorizonEstimator {
                 nlp.set_quad_offset(q, 0.0);
                 nlp.set_quad_weight(q, 0.0);
             }
+        }
+        for (slot, m) in problem.memory.iter().enumerate() {
+            let (target, weight) = match self.memory.slot(slot) {
+                Some(t) => (t.target_k, s.memory.weight),
+                None => (0.0, 0.0),
+            };
+            let inputs = self.memory.inputs_of(slot);
+            for (&src, v) in m.inputs.iter().zip(inputs) {
+                nlp.set_value(src, v);
+            }
+            nlp.set_value(m.target, target);
+            nlp.set_quad_weight(m.quad, weight);
         }
         let idle = s.idle_hold.is_on().then(|| {
             s.idle_hold.idle_networks(

@@ -12,6 +12,9 @@
 //! that change from sample to sample (measurements, x̄, p̂, inputs, disturbances) are
 //! offsets, weights and fixed values set without rebuilding.
 
+use std::sync::Arc;
+
+use super::memory::ScaledNet;
 use super::settings::MheSettings;
 use crate::model::{HvacOutputs, LearnedModel};
 use crate::transcription::{
@@ -34,6 +37,22 @@ pub struct MheProblem {
     pub arrival: Vec<QuadId>,
     /// Parameter-regularisation terms, one per parameter.
     pub param_reg: Vec<QuadId>,
+    /// The memory's slots (`MheSettings::memory`; empty when off).
+    pub memory: Vec<MemorySlot>,
+}
+
+/// One remembered transition's term w·(s − t)² with s = 10·net_c(v; θ) (a slack tied to
+/// the network by an equality row): its fixed inputs v, target t and the term.
+#[derive(Debug, Clone)]
+pub struct MemorySlot {
+    /// The network's inputs v (fixed sources).
+    pub inputs: Vec<Src>,
+    /// The target t (a fixed source).
+    pub target: Src,
+    /// The objective term, whose weight is 0 while the slot is empty.
+    pub quad: QuadId,
+    /// The slack s (a variable).
+    pub slack: Src,
 }
 
 impl MheProblem {
@@ -119,6 +138,30 @@ impl MheProblem {
             b.set_bounds(src, p_lo[j], p_hi[j]);
             param_reg.push(b.add_objective_quadratic(&[(src, 1.0)], 0.0, 0.0));
         }
+        let mut memory = Vec::with_capacity(settings.memory.slots());
+        if settings.memory.is_on() {
+            let l = model.layout();
+            let net = ScaledNet::new(*model.cooling_net(), 10.0, model.n_d());
+            let map = b.add_map(Arc::new(net))?;
+            let theta = &params[l.cooling_net..l.cooling_net + l.cooling_params];
+            for _ in 0..settings.memory.slots() {
+                let inputs = b.add_fixed(model.cooling_net().n_inputs());
+                let target = b.add_fixed(1)[0];
+                let mut z = inputs.clone();
+                z.extend_from_slice(theta);
+                let e = b.add_element(map, z, 0)?;
+                let s = Src::Var(b.add_variables(1, -inf, inf, None).start);
+                let row = b.add_row(&[(s, -1.0)], 0.0, 0.0, None);
+                b.route_to_row(e, 0, row, 1.0);
+                let quad = b.add_objective_quadratic(&[(s, 1.0), (target, -1.0)], 0.0, 0.0);
+                memory.push(MemorySlot {
+                    inputs,
+                    target,
+                    quad,
+                    slack: s,
+                });
+            }
+        }
         Ok(Self {
             nlp: b.build(),
             intervals,
@@ -126,6 +169,7 @@ impl MheProblem {
             meas,
             arrival,
             param_reg,
+            memory,
         })
     }
 

@@ -34,6 +34,7 @@ use serde::{Deserialize, Serialize};
 use super::defences::MheDefences;
 use super::groups::{GroupValues, StateWeights};
 use super::idle_hold::IdleHold;
+use super::memory::TransitionMemory;
 use crate::nlp::{IpoptOptions, LinearSolver, OptionValue};
 
 /// Settings of the MHE. Defaults: docs/design.md §7, tuned as described in the module docs.
@@ -83,6 +84,10 @@ pub struct MheSettings {
     /// saved before it read as off.
     #[serde(default = "IdleHold::off")]
     pub idle_hold: IdleHold,
+    /// Fits the cooling map to remembered past transitions too (`memory.rs`); settings
+    /// saved before it read as off.
+    #[serde(default = "TransitionMemory::off")]
+    pub memory: TransitionMemory,
 }
 
 impl Default for MheSettings {
@@ -143,6 +148,7 @@ impl Default for MheSettings {
             cold_ipopt: default_cold_ipopt(),
             defences: MheDefences::default(),
             idle_hold: IdleHold::off(),
+            memory: TransitionMemory::off(),
         }
     }
 }
@@ -242,6 +248,9 @@ impl MheSettings {
             return bad(field, value, reason);
         }
         if let Err((field, value, reason)) = self.idle_hold.validate() {
+            return bad(field, value, reason);
+        }
+        if let Err((field, value, reason)) = self.memory.validate() {
             return bad(field, value, reason);
         }
         Ok(())

@@ -6,7 +6,7 @@ use thiserror::Error;
 
 use super::assembly::CollocationNlp;
 use super::layout::Layout;
-use super::model::{CollocationModel, ModelDims};
+use super::model::{CollocationModel, ModelDims, SharedMap};
 use super::spec::{Freedom, OcpSpec};
 use super::terms::{Element, ElementId, Quad, QuadId, Tag, Target, Terms};
 use super::Src;
@@ -371,6 +371,55 @@ impl OcpBuilder {
             self.terms.lin.push((row, src, coef));
         }
         row
+    }
+
+    /// Adds `count` fixed sources (data the user sets per solve with `set_value`).
+    pub fn add_fixed(&mut self, count: usize) -> Vec<Src> {
+        (0..count).map(|_| self.new_src(false, None)).collect()
+    }
+
+    /// Registers a map beyond the model's three (a term of the user's own); its data
+    /// vector is the disturbance vector of the node an element names, so it must take
+    /// exactly the model's n_d data.
+    pub fn add_map(&mut self, map: SharedMap) -> Result<usize, TranscriptionError> {
+        let n_d = self.terms.dims.n_d;
+        if map.n_data() != n_d {
+            return Err(TranscriptionError::MapShape {
+                map: "user map",
+                what: "n_data",
+                got: map.n_data(),
+                want: n_d,
+            });
+        }
+        self.terms.maps.push(map);
+        Ok(self.terms.maps.len() - 1)
+    }
+
+    /// Evaluates map `map` (from `add_map`) on the sources `z` with node k's data; route its
+    /// outputs with `route_*`.
+    pub fn add_element(
+        &mut self,
+        map: usize,
+        z: Vec<Src>,
+        k: usize,
+    ) -> Result<ElementId, TranscriptionError> {
+        if map <= OUTPUTS || map >= self.terms.maps.len() {
+            return Err(TranscriptionError::Spec(format!(
+                "map {map} is not one added with add_map"
+            )));
+        }
+        if z.len() != self.terms.maps[map].n_in() || k > self.terms.spec.intervals {
+            return Err(TranscriptionError::Spec(format!(
+                "an element of map {map} needs {} sources and a node 0..={}, got {} and {k}",
+                self.terms.maps[map].n_in(),
+                self.terms.spec.intervals,
+                z.len()
+            )));
+        }
+        self.terms
+            .elements
+            .push(Element::new(map, z, k, None, Vec::new()));
+        Ok(ElementId(self.terms.elements.len() - 1))
     }
 
     /// Evaluates the model's output map at node k; route its outputs with `route_*`.
