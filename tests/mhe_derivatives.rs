@@ -106,6 +106,28 @@ fn loaded_problem_with(
     (p, x, lambda)
 }
 
+/// Two zones with one partition: small enough for Ipopt's checker (second order, forward
+/// differences), which is slow on hundreds of variables.
+fn two_zone_model(form: MapForm, zone: ZoneForm) -> LearnedModel {
+    let mut spec = LearnedModelSpec::new(2, vec![(0, 1)], vec![1.0, 1.5], 0.3);
+    spec.form = form;
+    spec.zone = zone;
+    spec.floor_areas_m2 = vec![150.0, 400.0];
+    LearnedModel::new(spec).expect("valid")
+}
+
+/// Ipopt's derivative checker at x: its error count and what it flagged.
+fn ipopt_check(p: &mut MheProblem, x: &[f64]) -> (usize, String) {
+    let report = ipopt_derivative_test(
+        &mut p.nlp,
+        x,
+        &IpoptOptions::new(),
+        &IpoptDerivativeTest::default(),
+    )
+    .expect("derivative test runs");
+    (report.errors, format!("{:#?}", report.flagged))
+}
+
 #[test]
 fn full_size_mhe_derivatives_match_finite_differences() {
     for (seed, form, zone) in [
@@ -140,20 +162,10 @@ fn ipopt_derivative_checker_accepts_a_small_window() {
         (5, MapForm::Paper, ZoneForm::OneNode),
         (7, MapForm::Bounded, ZoneForm::TwoNode),
     ] {
-        let mut spec = LearnedModelSpec::new(2, vec![(0, 1)], vec![1.0, 1.5], 0.3);
-        spec.form = form;
-        spec.zone = zone;
-        spec.floor_areas_m2 = vec![150.0, 400.0];
-        let model = LearnedModel::new(spec).expect("valid");
+        let model = two_zone_model(form, zone);
         let (mut p, x, _) = loaded_problem(&model, 3, seed);
-        let report = ipopt_derivative_test(
-            &mut p.nlp,
-            &x,
-            &IpoptOptions::new(),
-            &IpoptDerivativeTest::default(),
-        )
-        .expect("derivative test runs");
-        assert_eq!(report.errors, 0, "{form:?} {zone}: {:#?}", report.flagged);
+        let (errors, flagged) = ipopt_check(&mut p, &x);
+        assert_eq!(errors, 0, "{form:?} {zone}: {flagged}");
     }
 }
 
@@ -172,10 +184,7 @@ fn memory_terms_match_finite_differences_and_ipopt_s_checker() {
         .expect("check runs");
     assert!(r.ok(1e-6, 1e-4), "memory, full size:\n{r}");
 
-    let mut spec = LearnedModelSpec::new(2, vec![(0, 1)], vec![1.0, 1.5], 0.3);
-    spec.zone = ZoneForm::TwoNode;
-    spec.floor_areas_m2 = vec![150.0, 400.0];
-    let small = LearnedModel::new(spec).expect("valid");
+    let small = two_zone_model(MapForm::Bounded, ZoneForm::TwoNode);
     let settings = MheSettings {
         memory: TransitionMemory {
             per_bin: 1,
@@ -186,14 +195,8 @@ fn memory_terms_match_finite_differences_and_ipopt_s_checker() {
     };
     let (mut p, x, _) = loaded_problem_with(&small, &settings, 3, 9);
     assert_eq!(p.memory.len(), 4);
-    let report = ipopt_derivative_test(
-        &mut p.nlp,
-        &x,
-        &IpoptOptions::new(),
-        &IpoptDerivativeTest::default(),
-    )
-    .expect("derivative test runs");
-    assert_eq!(report.errors, 0, "memory: {:#?}", report.flagged);
+    let (errors, flagged) = ipopt_check(&mut p, &x);
+    assert_eq!(errors, 0, "memory: {flagged}");
 }
 
 #[test]
