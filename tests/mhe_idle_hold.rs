@@ -129,21 +129,14 @@ fn holding_the_idle_networks_keeps_a_coil_off_night_from_moving_them() {
     for _ in 0..12 {
         plant.advance(&u).expect("advance");
     }
-    let mut data = Vec::new();
-    let mut y = plant.measure().expect("measure").measured;
-    for _ in 0..36 {
-        let d = plant.model_disturbance(plant.time_s());
-        let next = plant.advance(&u).expect("advance").measured;
-        data.push((y, d));
-        y = next;
-    }
+    let data = mhe_support::record_with(&mut plant, 36, |_, _| u.clone());
     let hold = IdleHold {
         factor: 1e4,
         min_change_k: IdleHold::MIN_CHANGE_K,
     };
     let idle = hold.idle_networks(
         &model,
-        data.iter().map(|(y, d)| (y.as_slice(), d.as_slice())),
+        data.iter().map(|(y, d, _)| (y.as_slice(), d.as_slice())),
     );
     assert_eq!(
         idle.count(),
@@ -161,7 +154,7 @@ fn holding_the_idle_networks_keeps_a_coil_off_night_from_moving_them() {
         };
         let mut mhe =
             MovingHorizonEstimator::new(model.clone(), settings, p0.clone()).expect("mhe");
-        for (k, (y, d)) in data.iter().enumerate() {
+        for (k, (y, d, _)) in data.iter().enumerate() {
             let est = mhe
                 .step(y, d, (k > 0).then_some(u.as_slice()))
                 .expect("step");

@@ -6,9 +6,10 @@ mod mhe_support;
 
 use lbmpc::building::Building;
 use lbmpc::excitation::Multisine;
-use lbmpc::identification::{reference_params, IdentificationPlant};
+use lbmpc::identification::reference_params;
 use lbmpc::mhe::{
     MemoryState, MheSettings, MovingHorizonEstimator, ScaledNet, Transition, TransitionMemory,
+    COOLING_NET_SCALE_K,
 };
 use lbmpc::model::check::check_smooth_map;
 use lbmpc::model::mlp::Mlp;
@@ -116,19 +117,13 @@ fn remembering_the_day_keeps_a_coil_off_night_from_moving_the_strong_cooling_map
     let excitation = Multisine::new(5, 11);
     let mut shut = vec![30.0];
     shut.extend([15.0; N]);
-    let mut data = Vec::new();
-    let mut y = plant.measure().expect("measure").measured;
-    for k in 0..84 {
-        let u = if k < 48 {
-            excitation.input(plant.time_s())
+    let data = mhe_support::record_with(&mut plant, 84, |k, t| {
+        if k < 48 {
+            excitation.input(t)
         } else {
             shut.clone()
-        };
-        let d = plant.model_disturbance(plant.time_s());
-        let next = plant.advance(&u).expect("advance").measured;
-        data.push((y, d, u));
-        y = next;
-    }
+        }
+    });
     // The strong-cooling transitions of the day, to judge the map on at the end.
     let strong: Vec<Transition> = data
         .windows(2)
@@ -167,7 +162,10 @@ fn remembering_the_day_keeps_a_coil_off_night_from_moving_the_strong_cooling_map
         let (w0, w1) = (&p_dusk[cooling.clone()], &mhe.params()[cooling.clone()]);
         let worst = strong
             .iter()
-            .map(|t| 10.0 * (net.value(&t.inputs_c, w1) - net.value(&t.inputs_c, w0)).abs())
+            .map(|t| {
+                COOLING_NET_SCALE_K
+                    * (net.value(&t.inputs_c, w1) - net.value(&t.inputs_c, w0)).abs()
+            })
             .fold(0.0, f64::max);
         // With the memory, the two windows that first see the shut coil run into Ipopt's
         // 300 iterations (creeping steps under a large inertia correction) and keep p̂;

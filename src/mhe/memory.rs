@@ -11,6 +11,10 @@ use crate::model::learned::{capped_setpoint_c, CoolingInput, MapForm};
 use crate::model::mlp::Mlp;
 use crate::model::{LearnedModel, SmoothMap};
 
+/// The cooling map's network term is 10·net_c (docs/design.md §5.4): the scale a
+/// remembered transition's target is compared with.
+pub const COOLING_NET_SCALE_K: f64 = 10.0;
+
 /// Settings of the memory; `weight` 0 is off.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TransitionMemory {
@@ -94,7 +98,7 @@ impl TransitionMemory {
 }
 
 /// One remembered transition of the cooling map: the network's inputs at sample k and what
-/// 10·net had to be for the measured T_sc,k+1.
+/// [`COOLING_NET_SCALE_K`]·net had to be for the measured T_sc,k+1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Transition {
     /// The cooling network's inputs [T_mix,k, T_sc,k, T_cs,k (or its capped form)], °C.

@@ -24,7 +24,7 @@ use std::time::{Duration, Instant};
 pub use defences::{DefenceCounts, DefenceState, MheDefences};
 pub use groups::{GroupValues, StateWeights};
 pub use idle_hold::{IdleHold, IdleNetworks};
-pub use memory::{MemoryState, ScaledNet, Transition, TransitionMemory};
+pub use memory::{MemoryState, ScaledNet, Transition, TransitionMemory, COOLING_NET_SCALE_K};
 pub use problem::MheProblem;
 pub use settings::{MheSettings, SettingsError};
 pub use window::{Window, WindowNode};
@@ -402,10 +402,11 @@ impl MovingHorizonEstimator {
             let theta = &self.p_hat[l.cooling_net..l.cooling_net + l.cooling_params];
             (0..problem.memory.len())
                 .map(|s| {
-                    10.0 * self
-                        .model
-                        .cooling_net()
-                        .value(&self.memory.inputs_of(s), theta)
+                    COOLING_NET_SCALE_K
+                        * self
+                            .model
+                            .cooling_net()
+                            .value(&self.memory.inputs_of(s), theta)
                 })
                 .collect()
         };

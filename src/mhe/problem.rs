@@ -14,7 +14,7 @@
 
 use std::sync::Arc;
 
-use super::memory::ScaledNet;
+use super::memory::{ScaledNet, COOLING_NET_SCALE_K};
 use super::settings::MheSettings;
 use crate::model::{HvacOutputs, LearnedModel};
 use crate::transcription::{
@@ -141,7 +141,7 @@ impl MheProblem {
         let mut memory = Vec::with_capacity(settings.memory.slots());
         if settings.memory.is_on() {
             let l = model.layout();
-            let net = ScaledNet::new(*model.cooling_net(), 10.0, model.n_d());
+            let net = ScaledNet::new(*model.cooling_net(), COOLING_NET_SCALE_K, model.n_d());
             let map = b.add_map(Arc::new(net))?;
             let theta = &params[l.cooling_net..l.cooling_net + l.cooling_params];
             for _ in 0..settings.memory.slots() {

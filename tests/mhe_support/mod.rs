@@ -52,12 +52,21 @@ pub fn record(
     excitation: &Multisine,
     samples: usize,
 ) -> Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    record_with(plant, samples, |_, t| excitation.input(t))
+}
+
+/// As `record`, with u_k = `input(k, t_k)`.
+pub fn record_with(
+    plant: &mut dyn IdentificationPlant,
+    samples: usize,
+    mut input: impl FnMut(usize, f64) -> Vec<f64>,
+) -> Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> {
     let mut out = Vec::with_capacity(samples);
     let mut y = plant.measure().expect("measure").measured;
-    for _ in 0..samples {
+    for k in 0..samples {
         let t = plant.time_s();
         let d = plant.model_disturbance(t);
-        let u = excitation.input(t);
+        let u = input(k, t);
         let next = plant.advance(&u).expect("advance").measured;
         out.push((y, d, u));
         y = next;
