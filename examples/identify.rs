@@ -29,7 +29,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-use lbmpc::adaptive::MONOTONE_SETPOINTS_DEFAULT;
+use lbmpc::adaptive::{HIDDEN_DEFAULT, MONOTONE_SETPOINTS_DEFAULT};
 use lbmpc::building::Building;
 use lbmpc::excitation::{ExcitationRange, Multisine};
 use lbmpc::experiment::MonthDay;
@@ -60,12 +60,13 @@ struct Cli {
     #[arg(long, default_value_t = CoolingInput::default())]
     cooling_input: CoolingInput,
     /// Keep every network non-decreasing in its setpoint (docs/design.md §5.3): a higher
-    /// T_cs never cools more, a higher T_zs,i never reheats less (`false`: unconstrained
-    /// weights, as in the paper).
+    /// T_cs never cools more, a higher T_zs,i never reheats less (the default; `false`:
+    /// unconstrained weights, as in the paper).
     #[arg(long, default_value_t = MONOTONE_SETPOINTS_DEFAULT, action = clap::ArgAction::Set)]
     monotone_setpoints: bool,
-    /// Hidden tanh neurons per network of the learned model (docs/design.md §5.3), 1-16.
-    #[arg(long, default_value_t = LearnedModelSpec::DEFAULT_HIDDEN as u16,
+    /// Hidden tanh neurons per network of the learned model (docs/design.md §5.3), 1-16
+    /// (default 5; the paper's 3).
+    #[arg(long, default_value_t = HIDDEN_DEFAULT as u16,
           value_parser = clap::value_parser!(u16).range(1..=lbmpc::model::mlp::MAX_HIDDEN as i64))]
     hidden: u16,
     /// The T_cs range of the excitation (docs/design.md §10.1): wide (default, 11-30 °C) or
@@ -129,7 +130,8 @@ struct Cli {
     /// F:K (`MheSettings::idle_hold`, docs/design.md §7.5).
     #[arg(long, value_name = "F[:K]")]
     idle_hold: Option<lbmpc::mhe::IdleHold>,
-    /// MHE memory of past cooling transitions: weight W per transition (0: off).
+    /// MHE memory of past cooling transitions: weight W per transition (default 12.5; 0:
+    /// off).
     #[arg(long, value_name = "W", value_parser = finite, allow_negative_numbers = true)]
     memory: Option<f64>,
     /// MHE parameter weight of the capacitances.
@@ -237,7 +239,7 @@ impl TryFrom<Cli> for Args {
     type Error = String;
 
     fn try_from(c: Cli) -> Result<Self, String> {
-        let mut settings = MheSettings::default();
+        let mut settings = MheSettings::learned();
         let set = |dst: &mut f64, v: Option<f64>| {
             if let Some(v) = v {
                 *dst = v;

@@ -45,7 +45,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use lbmpc::adaptive::{BackoffChoice, OfflineStart, MONOTONE_SETPOINTS_DEFAULT};
+use lbmpc::adaptive::{BackoffChoice, OfflineStart, HIDDEN_DEFAULT, MONOTONE_SETPOINTS_DEFAULT};
 use lbmpc::excitation::ExcitationRange;
 use lbmpc::experiment::{
     run_experiment, BuildingSource, Console, ControllerSetup, EventSink, ExperimentConfig,
@@ -56,7 +56,7 @@ use lbmpc::experiment::{
 use lbmpc::identification::BmsLog;
 use lbmpc::mhe::{IdleHold, MheDefences, MheSettings, TransitionMemory};
 use lbmpc::model::learned::ParamGroup;
-use lbmpc::model::{CoolingInput, LearnedModelSpec, MapForm, ZoneForm};
+use lbmpc::model::{CoolingInput, MapForm, ZoneForm};
 use lbmpc::mpc::MpcSettings;
 use lbmpc::nlp::LinearSolver;
 
@@ -185,12 +185,13 @@ struct Args {
     #[arg(long, default_value_t = CoolingInput::default())]
     cooling_input: CoolingInput,
     /// Keep every network non-decreasing in its setpoint (docs/design.md §5.3): a higher
-    /// T_cs never cools more, a higher T_zs,i never reheats less (`false`: unconstrained
-    /// weights, as in the paper).
+    /// T_cs never cools more, a higher T_zs,i never reheats less (the default; `false`:
+    /// unconstrained weights, as in the paper).
     #[arg(long, default_value_t = MONOTONE_SETPOINTS_DEFAULT, action = clap::ArgAction::Set)]
     monotone_setpoints: bool,
-    /// Hidden tanh neurons per network of the learned model (docs/design.md §5.3), 1-16.
-    #[arg(long, default_value_t = LearnedModelSpec::DEFAULT_HIDDEN as u16,
+    /// Hidden tanh neurons per network of the learned model (docs/design.md §5.3), 1-16
+    /// (default 5; the paper's 3).
+    #[arg(long, default_value_t = HIDDEN_DEFAULT as u16,
           value_parser = clap::value_parser!(u16).range(1..=lbmpc::model::mlp::MAX_HIDDEN as i64))]
     hidden: u16,
     /// The identification's T_cs excitation (docs/design.md §10.1), which is also LBMPC's
@@ -225,7 +226,7 @@ struct Args {
     #[arg(long, value_name = "F[:K]")]
     mhe_idle_hold: Option<IdleHold>,
     /// The MHE also fits the cooling map to remembered past transitions, two per 1 K of
-    /// T_cs from 11 to 30 °C, at weight W each, K⁻² (0: off, the default; docs/design.md
+    /// T_cs from 11 to 30 °C, at weight W each, K⁻² (default 12.5; 0: off; docs/design.md
     /// §7.5).
     #[arg(long, value_name = "W", value_parser = px_weight)]
     mhe_memory: Option<f64>,
@@ -692,7 +693,7 @@ fn main() -> ExitCode {
         settings: {
             let mut mhe = MheSettings {
                 defences,
-                ..MheSettings::default()
+                ..MheSettings::learned()
             };
             if let Some(w) = args.mhe_px_mass {
                 mhe.px.mass = w;

@@ -275,34 +275,31 @@ fn bad_input_to_the_controller_is_a_clear_error() {
         "{e}"
     );
     assert!(e.to_string().contains("monotone_setpoints"), "{e}");
-    // And on the networks' size.
-    let spec = LearnedModelSpec::from_building_with(&building, MapForm::Bounded, ZoneForm::TwoNode);
-    let wider = LearnedModel::new(spec.with_hidden(5)).unwrap();
-    let p0 = wider.random_params(1);
-    let e = AdaptiveController::from_parts(wider, AdaptiveSettings::default(), p0, 1)
+    // And on the networks' size (the model's own default, three, against the settings' five).
+    let spec = LearnedModelSpec::from_building_with(&building, MapForm::Bounded, ZoneForm::TwoNode)
+        .with_monotone_setpoints(AdaptiveSettings::default().monotone_setpoints);
+    let narrower = LearnedModel::new(spec.with_hidden(3)).unwrap();
+    let p0 = narrower.random_params(1);
+    let e = AdaptiveController::from_parts(narrower, AdaptiveSettings::default(), p0, 1)
         .err()
         .unwrap();
     assert!(
-        matches!(&e, AdaptiveError::SpecMismatch { field: "hidden", settings, model } if settings == "3" && model == "5"),
+        matches!(&e, AdaptiveError::SpecMismatch { field: "hidden", settings, model } if settings == "5" && model == "3"),
         "{e}"
     );
     assert_eq!(
         e.to_string(),
-        "the settings say hidden = 3, the model has 5"
+        "the settings say hidden = 5, the model has 3"
     );
 
     // The MPC's planning input is refused for identification even when the settings agree:
     // measured setpoints are not capped.
-    let planning = LearnedModel::new(
-        LearnedModelSpec::from_building_with(&building, MapForm::Bounded, ZoneForm::TwoNode)
-            .with_cooling_input(CoolingInput::EffectiveSetpoint),
-    )
-    .unwrap();
-    let p0 = planning.random_params(1);
     let settings = AdaptiveSettings {
         cooling_input: CoolingInput::EffectiveSetpoint,
         ..AdaptiveSettings::default()
     };
+    let planning = LearnedModel::new(settings.model_spec(&building)).unwrap();
+    let p0 = planning.random_params(1);
     let e = AdaptiveController::from_parts(planning, settings, p0, 1)
         .err()
         .unwrap();

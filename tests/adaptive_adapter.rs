@@ -10,7 +10,7 @@ use lbmpc::experiment::{
 };
 use lbmpc::identification::reference_params;
 use lbmpc::mhe::MheSettings;
-use lbmpc::model::{LearnedModel, LearnedModelSpec, ZoneForm};
+use lbmpc::model::{LearnedModel, ZoneForm};
 use lbmpc::mpc::MpcSettings;
 use lbmpc::plant::{PlantMeasurement, Simulator, SimulatorConfig};
 use lbmpc::site::{Forecast, Site};
@@ -49,8 +49,7 @@ fn the_experiment_adapter_and_the_controller_give_identical_setpoints() {
         zone: ZoneForm::OneNode,
         ..AdaptiveSettings::default()
     };
-    let model =
-        LearnedModel::new(LearnedModelSpec::from_building(&building, settings.form)).unwrap();
+    let model = LearnedModel::new(settings.model_spec(&building)).unwrap();
     let p0 = reference_params(&model, &building).unwrap();
     let handoff = AdaptiveController::from_parts(model, settings, p0, 1).unwrap();
     let mpc = MpcSettings {

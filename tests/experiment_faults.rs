@@ -16,7 +16,7 @@ use lbmpc::experiment::{
 };
 use lbmpc::identification::reference_params;
 use lbmpc::mhe::{MheDefences, MheSettings};
-use lbmpc::model::{LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
+use lbmpc::model::{LearnedModel, ZoneForm};
 use lbmpc::mpc::MpcSettings;
 use lbmpc::plant::Simulator;
 use lbmpc::site::Site;
@@ -39,20 +39,19 @@ impl PreControl for ReferenceHandoff {
         let mut outcome =
             RbcPreControl::new(RbcKind::Paper, "rbc").run(sim, env, span, progress)?;
         let building: &Building = env.building();
-        let model =
-            LearnedModel::new(LearnedModelSpec::from_building(building, MapForm::Bounded)).unwrap();
-        let p0 = reference_params(&model, building).unwrap();
-        let settings = MheSettings {
+        let mhe = MheSettings {
             horizon: 12,
             defences: MheDefences::recommended(),
             ..MheSettings::default()
         };
         let settings = AdaptiveSettings {
-            mhe: settings,
+            mhe,
             // The model above: the defences' mechanics do not depend on the zone form.
             zone: ZoneForm::OneNode,
             ..AdaptiveSettings::default()
         };
+        let model = LearnedModel::new(settings.model_spec(building)).unwrap();
+        let p0 = reference_params(&model, building).unwrap();
         let ctl = AdaptiveController::from_parts(model, settings, p0, span.seed)
             .and_then(|c| c.with_input_in_force(outcome.u_last.clone()))
             .unwrap();

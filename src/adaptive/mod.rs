@@ -47,7 +47,8 @@ use serde::{Deserialize, Serialize};
 
 pub use backoff::{BackoffChoice, BackoffRule, EarnedBackoff, PredictionErrors};
 pub use settings::{
-    AdaptiveSettings, Excitation, Identification, IterationLimits, MONOTONE_SETPOINTS_DEFAULT,
+    AdaptiveSettings, Excitation, Identification, IterationLimits, HIDDEN_DEFAULT,
+    MONOTONE_SETPOINTS_DEFAULT,
 };
 pub use state::{AdaptiveState, ADAPTIVE_STATE_SCHEMA};
 pub use trust_region::InputRange;

@@ -12,8 +12,13 @@ use crate::mpc::MpcSettings;
 use super::BackoffRule;
 
 /// Whether a new controller keeps its networks monotone in their setpoints
-/// (docs/design.md §5.3).
-pub const MONOTONE_SETPOINTS_DEFAULT: bool = false;
+/// (docs/design.md §5.3): yes, the coil then rests at the top of its range at night.
+pub const MONOTONE_SETPOINTS_DEFAULT: bool = true;
+
+/// Hidden neurons per network of a new controller (docs/design.md §5.3): five, which the
+/// monotone bounds need to keep the strong end of the coil map (docs/results.md,
+/// "Issue 20"); the model's own default, and older files, have three.
+pub const HIDDEN_DEFAULT: usize = 5;
 
 /// Settings of the adaptive controller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -71,8 +76,8 @@ impl Default for AdaptiveSettings {
             zone: ZoneForm::default(),
             cooling_input: CoolingInput::default(),
             monotone_setpoints: MONOTONE_SETPOINTS_DEFAULT,
-            hidden: LearnedModelSpec::DEFAULT_HIDDEN,
-            mhe: MheSettings::default(),
+            hidden: HIDDEN_DEFAULT,
+            mhe: MheSettings::learned(),
             mpc: MpcSettings {
                 comfort_backoff_k: MpcSettings::LEARNED_COMFORT_BACKOFF_K,
                 ..MpcSettings::learned()

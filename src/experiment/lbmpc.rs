@@ -13,12 +13,12 @@ use super::{
 };
 use crate::adaptive::{
     AdaptiveController, AdaptiveSettings, BackoffRule, BmsSample, Excitation, Identification,
-    IterationLimits, OfflineStart, MONOTONE_SETPOINTS_DEFAULT,
+    IterationLimits, OfflineStart, HIDDEN_DEFAULT, MONOTONE_SETPOINTS_DEFAULT,
 };
 use crate::excitation::MultisineSettings;
 use crate::identification::{IdentificationConfig, IdentificationScorer, ScoredSample};
 use crate::mhe::{DefenceCounts, MheEstimate, MheSettings};
-use crate::model::{CoolingInput, LearnedModelSpec, MapForm, ZoneForm};
+use crate::model::{CoolingInput, MapForm, ZoneForm};
 use crate::mpc::{ModelKind, MpcInput, MpcSettings};
 use crate::plant::{PlantMeasurement, Simulator};
 
@@ -148,8 +148,8 @@ impl Default for MheIdentification {
             zone: ZoneForm::default(),
             cooling_input: CoolingInput::default(),
             monotone_setpoints: MONOTONE_SETPOINTS_DEFAULT,
-            hidden: LearnedModelSpec::DEFAULT_HIDDEN,
-            settings: MheSettings::default(),
+            hidden: HIDDEN_DEFAULT,
+            settings: MheSettings::learned(),
             excitation: MultisineSettings::default(),
             offline: None,
         }

@@ -15,6 +15,11 @@ use crate::model::{LearnedModel, SmoothMap};
 /// remembered transition's target is compared with.
 pub const COOLING_NET_SCALE_K: f64 = 10.0;
 
+/// The weight a learned model's estimator uses (`MheSettings::learned`), K⁻²: on the Miami
+/// and embedded weeks it keeps the cooling map's daytime strength through coil-off nights
+/// (docs/results.md, "Issue 20").
+pub const LEARNED_MEMORY_WEIGHT: f64 = 12.5;
+
 /// Settings of the memory; `weight` 0 is off.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TransitionMemory {

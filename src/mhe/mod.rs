@@ -24,7 +24,10 @@ use std::time::{Duration, Instant};
 pub use defences::{DefenceCounts, DefenceState, MheDefences};
 pub use groups::{GroupValues, StateWeights};
 pub use idle_hold::{IdleHold, IdleNetworks};
-pub use memory::{MemoryState, ScaledNet, Transition, TransitionMemory, COOLING_NET_SCALE_K};
+pub use memory::{
+    MemoryState, ScaledNet, Transition, TransitionMemory, COOLING_NET_SCALE_K,
+    LEARNED_MEMORY_WEIGHT,
+};
 pub use problem::MheProblem;
 pub use settings::{MheSettings, SettingsError};
 pub use window::{Window, WindowNode};

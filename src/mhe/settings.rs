@@ -34,7 +34,7 @@ use serde::{Deserialize, Serialize};
 use super::defences::MheDefences;
 use super::groups::{GroupValues, StateWeights};
 use super::idle_hold::IdleHold;
-use super::memory::TransitionMemory;
+use super::memory::{TransitionMemory, LEARNED_MEMORY_WEIGHT};
 use crate::nlp::{IpoptOptions, LinearSolver, OptionValue};
 
 /// Settings of the MHE. Defaults: docs/design.md §7, tuned as described in the module docs.
@@ -149,6 +149,19 @@ impl Default for MheSettings {
             defences: MheDefences::default(),
             idle_hold: IdleHold::off(),
             memory: TransitionMemory::off(),
+        }
+    }
+}
+
+impl MheSettings {
+    /// The defaults with what a learned model's estimator adds: the memory of cooling
+    /// transitions at `LEARNED_MEMORY_WEIGHT` (docs/design.md §7.5). The adaptive
+    /// controller and the experiment's identification start from these; `default()` is
+    /// the paper's estimator.
+    pub fn learned() -> Self {
+        Self {
+            memory: TransitionMemory::with_weight(LEARNED_MEMORY_WEIGHT),
+            ..Self::default()
         }
     }
 }
