@@ -45,7 +45,9 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use lbmpc::adaptive::{BackoffChoice, OfflineStart, HIDDEN_DEFAULT, MONOTONE_SETPOINTS_DEFAULT};
+use lbmpc::adaptive::{
+    control_pp_for, BackoffChoice, OfflineStart, HIDDEN_DEFAULT, MONOTONE_SETPOINTS_DEFAULT,
+};
 use lbmpc::excitation::ExcitationRange;
 use lbmpc::experiment::{
     run_experiment, BuildingSource, Console, ControllerSetup, EventSink, ExperimentConfig,
@@ -220,6 +222,10 @@ struct Args {
     /// conductances, gain shares; defaults in docs/design.md §7.5); repeatable.
     #[arg(long, value_name = "GROUP=W", value_parser = pp_assignment)]
     mhe_pp: Vec<(ParamGroup, f64)>,
+    /// The same weights once LBMPC has taken over, GROUP=W, repeatable: they start as
+    /// --mhe-pp's with c at 1000 (docs/design.md §7.5; `c=100` keeps the identification's).
+    #[arg(long, value_name = "GROUP=W", value_parser = pp_assignment)]
+    mhe_control_pp: Vec<(ParamGroup, f64)>,
     /// The MHE holds a network whose coil is idle over the window: its Pp times F (1: off),
     /// a coil being idle when its measured temperature change stays below K (default 1 K);
     /// F or F:K (docs/design.md §7.5).
@@ -684,31 +690,37 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    let mhe = {
+        let mut mhe = MheSettings {
+            defences,
+            ..MheSettings::learned()
+        };
+        if let Some(w) = args.mhe_px_mass {
+            mhe.px.mass = w;
+        }
+        for &(group, w) in &args.mhe_pp {
+            *mhe.pp.get_mut(group) = w;
+        }
+        if let Some(hold) = args.mhe_idle_hold {
+            mhe.idle_hold = hold;
+        }
+        if let Some(w) = args.mhe_memory {
+            mhe.memory = TransitionMemory::with_weight(w);
+        }
+        mhe
+    };
+    let mut control_pp = control_pp_for(&mhe.pp);
+    for &(group, w) in &args.mhe_control_pp {
+        *control_pp.get_mut(group) = w;
+    }
     hooks.identification = Some(Box::new(MheIdentification {
         form,
         zone: args.zone,
         cooling_input: args.cooling_input,
         monotone_setpoints: args.monotone_setpoints,
         hidden: usize::from(args.hidden),
-        settings: {
-            let mut mhe = MheSettings {
-                defences,
-                ..MheSettings::learned()
-            };
-            if let Some(w) = args.mhe_px_mass {
-                mhe.px.mass = w;
-            }
-            for &(group, w) in &args.mhe_pp {
-                *mhe.pp.get_mut(group) = w;
-            }
-            if let Some(hold) = args.mhe_idle_hold {
-                mhe.idle_hold = hold;
-            }
-            if let Some(w) = args.mhe_memory {
-                mhe.memory = TransitionMemory::with_weight(w);
-            }
-            mhe
-        },
+        settings: mhe,
+        control_pp: Some(control_pp),
         excitation: args.excitation.settings(),
         offline,
     }));

@@ -1,15 +1,16 @@
 //! The embeddable adaptive controller on the plant: it runs from BMS data and a forecast
 //! alone, one saved and restored mid-run continues with exactly the same outputs as the
 //! uninterrupted one, an RBC identification learns its trust region from the inputs it
-//! applied, and bad input is a clear error.
+//! applied, the estimator holds the capacitances harder once the MPC runs, and bad input is
+//! a clear error.
 
 use lbmpc::adaptive::{
     AdaptiveController, AdaptiveError, AdaptiveSettings, BackoffRule, BmsSample, EarnedBackoff,
-    Excitation, Identification,
+    Excitation, Identification, CONTROL_PP_CAPACITANCE,
 };
 use lbmpc::building::Building;
 use lbmpc::experiment::bms_sample;
-use lbmpc::mhe::{MheDefences, MheSettings};
+use lbmpc::mhe::{GroupValues, MheDefences, MheSettings};
 use lbmpc::model::{CoolingInput, LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
 use lbmpc::mpc::{InputSource, MpcSettings};
 use lbmpc::plant::{Simulator, SimulatorConfig};
@@ -562,4 +563,83 @@ fn a_coil_off_margin_applies_the_highest_setpoint_where_the_plan_rests_the_coil(
         snapped + kept >= 6 && snapped >= 4,
         "{snapped} snapped + {kept} kept optimal MPC steps"
     );
+}
+
+/// Identification moves the parameters from their random start; once the MPC takes over,
+/// the estimator holds the zone capacitances ten times harder (`control_pp`), from the
+/// first MPC sample on, and a controller without `control_pp` keeps the identification's.
+#[test]
+fn the_estimator_holds_the_capacitances_harder_once_the_mpc_takes_over() {
+    let (building, env, mut sim, t0) = office5_plant(6.0, SimulatorConfig::default());
+    let horizon = 12;
+    let with = AdaptiveSettings {
+        mhe: MheSettings {
+            horizon: 6,
+            ..MheSettings::learned()
+        },
+        mpc: MpcSettings {
+            horizon,
+            ..MpcSettings::default()
+        },
+        identification: Identification {
+            samples: 4,
+            ..Identification::default()
+        },
+        ..AdaptiveSettings::default()
+    };
+    let id_pp = with.mhe.pp;
+    let control = with.control_pp.expect("the defaults switch");
+    assert_eq!(control.capacitance, CONTROL_PP_CAPACITANCE);
+    assert_eq!(control.capacitance, 10.0 * id_pp.capacitance);
+    assert_eq!(
+        GroupValues {
+            capacitance: id_pp.capacitance,
+            ..control
+        },
+        id_pp,
+        "only C changes"
+    );
+    assert_eq!(with.mhe_pp_at(3), id_pp);
+    assert_eq!(with.mhe_pp_at(4), control);
+    let without = AdaptiveSettings {
+        control_pp: None,
+        ..with.clone()
+    };
+    assert_eq!(without.mhe_pp_at(100), id_pp);
+
+    let mut a = AdaptiveController::new(&building, with, 2).unwrap();
+    let mut b = AdaptiveController::new(&building, without, 2).unwrap();
+    let samples = 7;
+    let forecast = Forecast::new(&env, t0, 300.0, samples + horizon + 1);
+    let mut m = sim.measure(&env).unwrap();
+    for k in 0..samples {
+        let view = forecast.view(k, horizon).unwrap();
+        let f = view.learned_mpc_forecast();
+        let sample = bms_sample(&m, &view);
+        let out_a = a.step(&sample, &f).unwrap();
+        let out_b = b.step(&sample, &f).unwrap();
+        let in_force = a.mhe_settings().pp.capacitance;
+        if k < 4 {
+            assert_eq!(in_force, id_pp.capacitance, "sample {k}: identifying");
+            assert_eq!(out_a.estimate.params, out_b.estimate.params, "sample {k}");
+        } else {
+            assert_eq!(in_force, CONTROL_PP_CAPACITANCE, "sample {k}: MPC");
+            assert!(out_a.mpc.is_some(), "sample {k}");
+        }
+        assert_eq!(b.mhe_settings().pp, id_pp, "sample {k}");
+        m = sim.advance(&out_a.u, &env).unwrap();
+    }
+    // The heavier weight is used: the estimates part once the MPC runs.
+    assert_ne!(a.params(), b.params());
+
+    // A control-phase weight that cannot work is refused up front, naming the field.
+    let bad = AdaptiveSettings {
+        control_pp: Some(GroupValues {
+            capacitance: -1.0,
+            ..id_pp
+        }),
+        ..AdaptiveSettings::default()
+    };
+    let e = AdaptiveController::new(&building, bad, 1).err().unwrap();
+    assert!(e.to_string().contains("pp"), "{e}");
 }

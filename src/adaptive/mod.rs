@@ -47,8 +47,8 @@ use serde::{Deserialize, Serialize};
 
 pub use backoff::{BackoffChoice, BackoffRule, EarnedBackoff, PredictionErrors};
 pub use settings::{
-    AdaptiveSettings, Excitation, Identification, IterationLimits, HIDDEN_DEFAULT,
-    MONOTONE_SETPOINTS_DEFAULT,
+    control_pp_for, AdaptiveSettings, Excitation, Identification, IterationLimits,
+    CONTROL_PP_CAPACITANCE, HIDDEN_DEFAULT, MONOTONE_SETPOINTS_DEFAULT,
 };
 pub use state::{AdaptiveState, ADAPTIVE_STATE_SCHEMA};
 pub use trust_region::InputRange;
@@ -57,7 +57,7 @@ use crate::building::Building;
 use crate::controller::{PaperRbcConfig, Rbc, RbcKind, RbcObservation, RuleBasedController};
 use crate::excitation::{ExcitationError, Multisine};
 use crate::identification::{offline_fit, BmsLog, IdentificationError, OfflineFit};
-use crate::mhe::{DefenceCounts, MheError, MheEstimate, MovingHorizonEstimator};
+use crate::mhe::{DefenceCounts, MheError, MheEstimate, MheSettings, MovingHorizonEstimator};
 use crate::model::learned::Measured;
 use crate::model::{
     capped_setpoint_c, setpoint_for_capped_c, CoolingInput, LearnedModel, MapForm, ZoneForm,
@@ -327,6 +327,11 @@ impl AdaptiveController {
         if model.spec().cooling_input == CoolingInput::EffectiveSetpoint {
             return Err(AdaptiveError::PlanningInput(model.spec().cooling_input));
         }
+        if let Some(pp) = settings.control_pp {
+            let mut control = settings.mhe.clone();
+            control.pp = pp;
+            control.validate().map_err(MheError::from)?;
+        }
         let n = model.n_zones();
         let multisine = match &settings.identification.excitation {
             Excitation::Multisine(s) => Some(Multisine::with_settings(n, seed, s.clone())?),
@@ -452,6 +457,12 @@ impl AdaptiveController {
         &self.settings
     }
 
+    /// The estimator's settings in force: `settings().mhe` with the parameter weights of
+    /// the phase (`AdaptiveSettings::mhe_pp_at`) from the first sample of that phase on.
+    pub fn mhe_settings(&self) -> &MheSettings {
+        self.mhe.settings()
+    }
+
     /// The MPC's settings in force (input bounds narrowed to the trust region once the MPC
     /// runs).
     pub fn mpc_settings(&self) -> &MpcSettings {
@@ -521,6 +532,10 @@ impl AdaptiveController {
             got: 0,
             want: self.settings.mpc.horizon + 1,
         })?;
+        let pp = self.settings.mhe_pp_at(self.samples);
+        if pp != self.mhe.settings().pp {
+            self.mhe.set_param_weights(pp)?;
+        }
         let estimate =
             self.mhe
                 .step_limited(&y, d0, self.u_prev.as_deref(), limits.mhe_max_iter)?;

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::building::Building;
 use crate::excitation::MultisineSettings;
-use crate::mhe::MheSettings;
+use crate::mhe::{GroupValues, MheSettings};
 use crate::model::{CoolingInput, LearnedModelSpec, MapForm, ZoneForm};
 use crate::mpc::MpcSettings;
 
@@ -19,6 +19,20 @@ pub const MONOTONE_SETPOINTS_DEFAULT: bool = true;
 /// monotone bounds need to keep the strong end of the coil map (docs/results.md,
 /// "Issue 20"); the model's own default, and older files, have three.
 pub const HIDDEN_DEFAULT: usize = 5;
+
+/// The MHE's weight Pp on the zone capacitances once the MPC has taken over
+/// (docs/design.md §7.5): ten times the identification's, so that C no longer swings between
+/// day and night.
+pub const CONTROL_PP_CAPACITANCE: f64 = 1000.0;
+
+/// The MHE's parameter weights for the control phase that go with identification weights
+/// `pp`: the same, but C at [`CONTROL_PP_CAPACITANCE`].
+pub fn control_pp_for(pp: &GroupValues) -> GroupValues {
+    GroupValues {
+        capacitance: CONTROL_PP_CAPACITANCE,
+        ..*pp
+    }
+}
 
 /// Settings of the adaptive controller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,6 +55,11 @@ pub struct AdaptiveSettings {
     pub hidden: usize,
     /// The estimator.
     pub mhe: MheSettings,
+    /// The estimator's parameter weights Pp from the first MPC sample on (`None`: `mhe.pp`
+    /// throughout, as in states saved before it). Identification must move the parameters
+    /// far from their start; the control phase only tracks (docs/design.md §7.5).
+    #[serde(default)]
+    pub control_pp: Option<GroupValues>,
     /// The economic MPC. Its input bounds are narrowed to the identification's trust
     /// region ([`super::InputRange`]) before it runs.
     pub mpc: MpcSettings,
@@ -59,6 +78,15 @@ pub struct AdaptiveSettings {
 }
 
 impl AdaptiveSettings {
+    /// The estimator's parameter weights for the sample after `samples` processed ones:
+    /// `control_pp` once identification is over, else `mhe.pp`.
+    pub fn mhe_pp_at(&self, samples: usize) -> GroupValues {
+        match &self.control_pp {
+            Some(pp) if samples >= self.identification.samples => *pp,
+            _ => self.mhe.pp,
+        }
+    }
+
     /// The learned model's spec for `building` under these settings (form, zone, cooling
     /// input, monotone bounds, network size).
     pub fn model_spec(&self, building: &Building) -> LearnedModelSpec {
@@ -78,6 +106,7 @@ impl Default for AdaptiveSettings {
             monotone_setpoints: MONOTONE_SETPOINTS_DEFAULT,
             hidden: HIDDEN_DEFAULT,
             mhe: MheSettings::learned(),
+            control_pp: Some(control_pp_for(&MheSettings::learned().pp)),
             mpc: MpcSettings {
                 comfort_backoff_k: MpcSettings::LEARNED_COMFORT_BACKOFF_K,
                 ..MpcSettings::learned()

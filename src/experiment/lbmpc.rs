@@ -12,12 +12,12 @@ use super::{
     SupervisoryController,
 };
 use crate::adaptive::{
-    AdaptiveController, AdaptiveSettings, BackoffRule, BmsSample, Excitation, Identification,
-    IterationLimits, OfflineStart, HIDDEN_DEFAULT, MONOTONE_SETPOINTS_DEFAULT,
+    control_pp_for, AdaptiveController, AdaptiveSettings, BackoffRule, BmsSample, Excitation,
+    Identification, IterationLimits, OfflineStart, HIDDEN_DEFAULT, MONOTONE_SETPOINTS_DEFAULT,
 };
 use crate::excitation::MultisineSettings;
 use crate::identification::{IdentificationConfig, IdentificationScorer, ScoredSample};
-use crate::mhe::{DefenceCounts, MheEstimate, MheSettings};
+use crate::mhe::{DefenceCounts, GroupValues, MheEstimate, MheSettings};
 use crate::model::{CoolingInput, MapForm, ZoneForm};
 use crate::mpc::{ModelKind, MpcInput, MpcSettings};
 use crate::plant::{PlantMeasurement, Simulator};
@@ -134,6 +134,8 @@ pub struct MheIdentification {
     pub hidden: usize,
     /// MHE settings.
     pub settings: MheSettings,
+    /// The MHE's parameter weights once the MPC takes over (`AdaptiveSettings::control_pp`).
+    pub control_pp: Option<GroupValues>,
     /// The multisine of the phase (its T_cs range is also LBMPC's trust region).
     pub excitation: MultisineSettings,
     /// Offline start: fit the parameters to this historical log first (its weather and
@@ -150,6 +152,7 @@ impl Default for MheIdentification {
             monotone_setpoints: MONOTONE_SETPOINTS_DEFAULT,
             hidden: HIDDEN_DEFAULT,
             settings: MheSettings::learned(),
+            control_pp: Some(control_pp_for(&MheSettings::learned().pp)),
             excitation: MultisineSettings::default(),
             offline: None,
         }
@@ -174,6 +177,7 @@ impl MheIdentification {
             monotone_setpoints: self.monotone_setpoints,
             hidden: self.hidden,
             mhe: self.settings.clone(),
+            control_pp: self.control_pp,
             mpc: LbmpcController::default_settings(),
             identification: Identification {
                 samples: span.n_samples,

@@ -224,6 +224,16 @@ impl MovingHorizonEstimator {
         &self.settings
     }
 
+    /// Replaces the parameter weights Pp from the next window on (the adaptive controller's
+    /// control phase, docs/design.md §7.5); nothing else of the estimator changes.
+    pub fn set_param_weights(&mut self, pp: GroupValues) -> Result<(), MheError> {
+        let mut settings = self.settings.clone();
+        settings.pp = pp;
+        settings.validate()?;
+        self.settings = settings;
+        Ok(())
+    }
+
     /// The current parameter estimate p̂.
     pub fn params(&self) -> &[f64] {
         &self.p_hat
