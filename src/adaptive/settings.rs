@@ -57,7 +57,8 @@ pub struct AdaptiveSettings {
     pub mhe: MheSettings,
     /// The estimator's parameter weights Pp from the first MPC sample on (`None`: `mhe.pp`
     /// throughout, as in states saved before it). Identification must move the parameters
-    /// far from their start; the control phase only tracks (docs/design.md §7.5).
+    /// far from their start; the control phase only tracks (docs/design.md §7.5). All
+    /// groups are replaced: with other `mhe.pp`, set this to `control_pp_for(&mhe.pp)`.
     #[serde(default)]
     pub control_pp: Option<GroupValues>,
     /// The economic MPC. Its input bounds are narrowed to the identification's trust
