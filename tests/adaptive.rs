@@ -27,6 +27,31 @@ fn office5_plant(hour: f64, config: SimulatorConfig) -> (Building, Site, Simulat
     (building, env, sim, t0)
 }
 
+/// The defaults with a short MHE window (`mhe`, its horizon set to `mhe_horizon`), an MPC
+/// horizon of `mpc_horizon` and `identification_samples` identification samples.
+fn short_settings(
+    mhe: MheSettings,
+    mhe_horizon: usize,
+    mpc_horizon: usize,
+    identification_samples: usize,
+) -> AdaptiveSettings {
+    AdaptiveSettings {
+        mhe: MheSettings {
+            horizon: mhe_horizon,
+            ..mhe
+        },
+        mpc: MpcSettings {
+            horizon: mpc_horizon,
+            ..MpcSettings::default()
+        },
+        identification: Identification {
+            samples: identification_samples,
+            ..Identification::default()
+        },
+        ..AdaptiveSettings::default()
+    }
+}
+
 #[test]
 fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
     // Also with missing readings in the saved window: serde_json writes NaN as `null`, and
@@ -39,23 +64,16 @@ fn a_restored_controller_continues_exactly_like_the_uninterrupted_one() {
         },
     );
     let horizon = 12;
-    let settings = AdaptiveSettings {
-        mhe: MheSettings {
-            horizon: 6,
+    let settings = short_settings(
+        MheSettings {
             // With the defences, whose stuck-sensor screen keeps the last raw readings.
             defences: MheDefences::recommended(),
             ..MheSettings::default()
         },
-        mpc: MpcSettings {
-            horizon,
-            ..MpcSettings::default()
-        },
-        identification: Identification {
-            samples: 6,
-            ..Identification::default()
-        },
-        ..AdaptiveSettings::default()
-    };
+        6,
+        horizon,
+        6,
+    );
     let mut a = AdaptiveController::new(&building, settings, 3).unwrap();
     let samples = 16;
     let forecast = Forecast::new(&env, t0, 300.0, samples + horizon + 1);
@@ -502,21 +520,7 @@ fn a_coil_off_margin_applies_the_highest_setpoint_where_the_plan_rests_the_coil(
     // A quiet night after a short identification.
     let (building, env, mut sim, t0) = office5_plant(1.0, SimulatorConfig::default());
     let horizon = 12;
-    let settings = AdaptiveSettings {
-        mhe: MheSettings {
-            horizon: 4,
-            ..MheSettings::default()
-        },
-        mpc: MpcSettings {
-            horizon,
-            ..MpcSettings::default()
-        },
-        identification: Identification {
-            samples: 6,
-            ..Identification::default()
-        },
-        ..AdaptiveSettings::default()
-    };
+    let settings = short_settings(MheSettings::default(), 4, horizon, 6);
     let margin = 0.25;
     let mut a = AdaptiveController::new(&building, settings, 5)
         .unwrap()
@@ -572,21 +576,7 @@ fn a_coil_off_margin_applies_the_highest_setpoint_where_the_plan_rests_the_coil(
 fn the_estimator_holds_the_capacitances_harder_once_the_mpc_takes_over() {
     let (building, env, mut sim, t0) = office5_plant(6.0, SimulatorConfig::default());
     let horizon = 12;
-    let with = AdaptiveSettings {
-        mhe: MheSettings {
-            horizon: 6,
-            ..MheSettings::learned()
-        },
-        mpc: MpcSettings {
-            horizon,
-            ..MpcSettings::default()
-        },
-        identification: Identification {
-            samples: 4,
-            ..Identification::default()
-        },
-        ..AdaptiveSettings::default()
-    };
+    let with = short_settings(MheSettings::learned(), 6, horizon, 4);
     let id_pp = with.mhe.pp;
     let control = with.control_pp.expect("the defaults switch");
     assert_eq!(control.capacitance, CONTROL_PP_CAPACITANCE);

@@ -328,9 +328,10 @@ impl AdaptiveController {
             return Err(AdaptiveError::PlanningInput(model.spec().cooling_input));
         }
         if let Some(pp) = settings.control_pp {
-            let mut control = settings.mhe.clone();
-            control.pp = pp;
-            control.validate().map_err(MheError::from)?;
+            settings
+                .mhe
+                .with_param_weights(pp)
+                .map_err(MheError::from)?;
         }
         let n = model.n_zones();
         let multisine = match &settings.identification.excitation {

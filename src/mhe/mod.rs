@@ -227,10 +227,7 @@ impl MovingHorizonEstimator {
     /// Replaces the parameter weights Pp from the next window on (the adaptive controller's
     /// control phase, docs/design.md §7.5); nothing else of the estimator changes.
     pub fn set_param_weights(&mut self, pp: GroupValues) -> Result<(), MheError> {
-        let mut settings = self.settings.clone();
-        settings.pp = pp;
-        settings.validate()?;
-        self.settings = settings;
+        self.settings = self.settings.with_param_weights(pp)?;
         Ok(())
     }
 

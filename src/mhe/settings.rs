@@ -164,6 +164,13 @@ impl MheSettings {
             ..Self::default()
         }
     }
+
+    /// These settings with the parameter weights `pp`, checked.
+    pub fn with_param_weights(&self, pp: GroupValues) -> Result<Self, SettingsError> {
+        let settings = Self { pp, ..self.clone() };
+        settings.validate()?;
+        Ok(settings)
+    }
 }
 
 fn default_cold_ipopt() -> Vec<(String, OptionValue)> {
