@@ -29,7 +29,10 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-use lbmpc::adaptive::{HIDDEN_DEFAULT, MONOTONE_SETPOINTS_DEFAULT};
+use lbmpc::adaptive::{
+    CONTROL_PP_CAPACITANCE, CONTROL_PP_LEAD_SHARE_DEFAULT, HIDDEN_DEFAULT,
+    MONOTONE_SETPOINTS_DEFAULT,
+};
 use lbmpc::building::Building;
 use lbmpc::excitation::{ExcitationRange, Multisine};
 use lbmpc::experiment::MonthDay;
@@ -37,7 +40,7 @@ use lbmpc::identification::{
     offline_fit, reference_params, run_identification, warm_up, BmsLog, BuildingPlant,
     IdentificationConfig, IdentificationPlant, LearnedPlant,
 };
-use lbmpc::mhe::{MheSettings, MovingHorizonEstimator};
+use lbmpc::mhe::{GroupValues, MheSettings, MovingHorizonEstimator};
 use lbmpc::model::{CoolingInput, LearnedModel, LearnedModelSpec, MapForm, ZoneForm};
 use lbmpc::plant::SimulatorConfig;
 use lbmpc::site::Site;
@@ -155,6 +158,14 @@ struct Cli {
     /// MHE window M, samples.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=10_000))]
     horizon: Option<u64>,
+    /// The share of identification, at its end, run with the control phase's capacitance
+    /// weight (--control-pp-c), as the adaptive controller's `control_pp_lead_share`
+    /// (docs/design.md §7.5); 0: --pp-c throughout.
+    #[arg(long, value_name = "S", default_value_t = CONTROL_PP_LEAD_SHARE_DEFAULT, value_parser = fraction)]
+    control_pp_lead: f64,
+    /// The capacitances' weight over the last --control-pp-lead samples.
+    #[arg(long, value_name = "W", default_value_t = CONTROL_PP_CAPACITANCE, value_parser = finite, allow_negative_numbers = true)]
+    control_pp_c: f64,
     /// Convergence threshold on the zones-and-T_sc RMSE, K.
     #[arg(long, value_name = "K", default_value_t = 0.75, value_parser = positive, allow_negative_numbers = true)]
     threshold: f64,
@@ -230,6 +241,8 @@ struct Args {
     out: Option<String>,
     records: Option<String>,
     settings: MheSettings,
+    /// From this sample on, these parameter weights (the control phase's lead).
+    late_pp: Option<(usize, GroupValues)>,
     threshold: f64,
     offline_start: Option<PathBuf>,
     offline_passes: usize,
@@ -271,6 +284,20 @@ impl TryFrom<Cli> for Args {
         settings
             .validate()
             .map_err(|e| format!("MHE settings: {e}"))?;
+        let samples = (c.days * 86_400.0 / settings.dt_s).round() as usize;
+        let lead = (c.control_pp_lead * samples as f64).round() as usize;
+        let late_pp = if lead == 0 {
+            None
+        } else {
+            let pp = GroupValues {
+                capacitance: c.control_pp_c,
+                ..settings.pp
+            };
+            settings
+                .with_param_weights(pp)
+                .map_err(|e| format!("--control-pp-c {}: {e}", c.control_pp_c))?;
+            Some((samples - lead.min(samples), pp))
+        };
         Ok(Self {
             form: c.form,
             zone: c.zone,
@@ -290,6 +317,7 @@ impl TryFrom<Cli> for Args {
             out: c.out,
             records: c.records,
             settings,
+            late_pp,
             threshold: c.threshold,
             offline_start: c.offline_start,
             offline_passes: c.offline_passes as usize,
@@ -384,6 +412,7 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
         convergence_threshold_k: a.threshold,
         missing_fraction: a.missing,
         record_samples: a.records.is_some(),
+        late_pp: a.late_pp,
         ..IdentificationConfig::default()
     };
     let started = std::time::Instant::now();

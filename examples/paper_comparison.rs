@@ -46,7 +46,8 @@ use std::time::{Duration, Instant};
 
 use clap::Parser;
 use lbmpc::adaptive::{
-    control_pp_for, BackoffChoice, OfflineStart, HIDDEN_DEFAULT, MONOTONE_SETPOINTS_DEFAULT,
+    control_pp_for, BackoffChoice, OfflineStart, CONTROL_PP_LEAD_SHARE_DEFAULT, HIDDEN_DEFAULT,
+    MONOTONE_SETPOINTS_DEFAULT,
 };
 use lbmpc::excitation::ExcitationRange;
 use lbmpc::experiment::{
@@ -226,6 +227,10 @@ struct Args {
     /// --mhe-pp's with c at 1000 (docs/design.md §7.5; `c=100` keeps the identification's).
     #[arg(long, value_name = "GROUP=W", value_parser = pp_assignment)]
     mhe_control_pp: Vec<(ParamGroup, f64)>,
+    /// The share of identification, at its end, that already runs with --mhe-control-pp's
+    /// weights, in [0, 1] (docs/design.md §7.5; 0: from the first LBMPC sample on).
+    #[arg(long, value_name = "S", default_value_t = CONTROL_PP_LEAD_SHARE_DEFAULT, value_parser = unit_share)]
+    mhe_control_pp_lead: f64,
     /// The MHE holds a network whose coil is idle over the window: its Pp times F (1: off),
     /// a coil being idle when its measured temperature change stays below K (default 1 K);
     /// F or F:K (docs/design.md §7.5).
@@ -249,6 +254,14 @@ fn px_weight(v: &str) -> Result<f64, String> {
     match v.parse::<f64>() {
         Ok(w) if w.is_finite() && w >= 0.0 => Ok(w),
         _ => Err(format!("`{v}` is not a weight (finite, >= 0)")),
+    }
+}
+
+/// A share in [0, 1].
+fn unit_share(v: &str) -> Result<f64, String> {
+    match v.parse::<f64>() {
+        Ok(s) if (0.0..=1.0).contains(&s) => Ok(s),
+        _ => Err(format!("`{v}` is not a share in [0, 1]")),
     }
 }
 
@@ -721,6 +734,7 @@ fn main() -> ExitCode {
         hidden: usize::from(args.hidden),
         settings: mhe,
         control_pp: Some(control_pp),
+        control_pp_lead_share: args.mhe_control_pp_lead,
         excitation: args.excitation.settings(),
         offline,
     }));

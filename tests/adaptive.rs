@@ -571,12 +571,16 @@ fn a_coil_off_margin_applies_the_highest_setpoint_where_the_plan_rests_the_coil(
 
 /// Identification moves the parameters from their random start; once the MPC takes over,
 /// the estimator holds the zone capacitances ten times harder (`control_pp`), from the
-/// first MPC sample on, and a controller without `control_pp` keeps the identification's.
+/// first MPC sample on (or `control_pp_lead` samples before it), and a controller without
+/// `control_pp` keeps the identification's.
 #[test]
 fn the_estimator_holds_the_capacitances_harder_once_the_mpc_takes_over() {
     let (building, env, mut sim, t0) = office5_plant(6.0, SimulatorConfig::default());
     let horizon = 12;
-    let with = short_settings(MheSettings::learned(), 6, horizon, 4);
+    let with = AdaptiveSettings {
+        control_pp_lead_share: 0.0,
+        ..short_settings(MheSettings::learned(), 6, horizon, 4)
+    };
     let id_pp = with.mhe.pp;
     let control = with.control_pp.expect("the defaults switch");
     assert_eq!(control.capacitance, CONTROL_PP_CAPACITANCE);
@@ -597,8 +601,29 @@ fn the_estimator_holds_the_capacitances_harder_once_the_mpc_takes_over() {
     };
     assert_eq!(without.mhe_pp_at(100), id_pp);
 
+    // With a lead share, the control-phase weights start that share of identification
+    // before the hand-off: by default the last of four days.
+    let led = AdaptiveSettings {
+        control_pp_lead_share: 0.5,
+        ..with.clone()
+    };
+    assert_eq!(led.control_pp_from(), 2);
+    assert_eq!(led.mhe_pp_at(1), id_pp);
+    assert_eq!(led.mhe_pp_at(2), control);
+    let four_days = AdaptiveSettings {
+        identification: Identification {
+            samples: 4 * 288,
+            ..Identification::default()
+        },
+        ..AdaptiveSettings::default()
+    };
+    assert_eq!(four_days.control_pp_from(), 3 * 288);
+    assert_eq!(four_days.mhe_pp_at(3 * 288 - 1), four_days.mhe.pp);
+    assert_eq!(four_days.mhe_pp_at(3 * 288), control);
+
     let mut a = AdaptiveController::new(&building, with, 2).unwrap();
     let mut b = AdaptiveController::new(&building, without, 2).unwrap();
+    let mut c = AdaptiveController::new(&building, led, 2).unwrap();
     let samples = 7;
     let forecast = Forecast::new(&env, t0, 300.0, samples + horizon + 1);
     let mut m = sim.measure(&env).unwrap();
@@ -608,6 +633,24 @@ fn the_estimator_holds_the_capacitances_harder_once_the_mpc_takes_over() {
         let sample = bms_sample(&m, &view);
         let out_a = a.step(&sample, &f).unwrap();
         let out_b = b.step(&sample, &f).unwrap();
+        let out_c = c.step(&sample, &f).unwrap();
+        let led_in_force = c.mhe_settings().pp.capacitance;
+        if k < 2 {
+            assert_eq!(led_in_force, id_pp.capacitance, "sample {k}: led, early");
+            assert_eq!(out_c.estimate.params, out_a.estimate.params, "sample {k}");
+        } else {
+            assert_eq!(
+                led_in_force, CONTROL_PP_CAPACITANCE,
+                "sample {k}: led, late"
+            );
+        }
+        if k == 3 {
+            assert!(out_c.mpc.is_none(), "the lead does not start the MPC early");
+            assert_ne!(
+                out_c.estimate.params, out_a.estimate.params,
+                "the lead's heavier weight acts while identifying"
+            );
+        }
         let in_force = a.mhe_settings().pp.capacitance;
         if k < 4 {
             assert_eq!(in_force, id_pp.capacitance, "sample {k}: identifying");
@@ -632,4 +675,12 @@ fn the_estimator_holds_the_capacitances_harder_once_the_mpc_takes_over() {
     };
     let e = AdaptiveController::new(&building, bad, 1).err().unwrap();
     assert!(e.to_string().contains("pp"), "{e}");
+    let bad_share = AdaptiveSettings {
+        control_pp_lead_share: 1.5,
+        ..AdaptiveSettings::default()
+    };
+    let e = AdaptiveController::new(&building, bad_share, 1)
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("control_pp_lead_share = 1.5"), "{e}");
 }

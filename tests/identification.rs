@@ -222,3 +222,54 @@ fn a_report_with_a_diverged_start_survives_the_json_round_trip() {
     assert!(back.zones_t_sc.is_nan() && back.zones.is_nan());
     assert_eq!((back.start, back.t_sc, back.t_sh), (962, 0.3, 1.2));
 }
+
+/// `late_pp` switches the estimator's parameter weights at its sample and not before: the
+/// runs agree up to it and part after it, and the estimator ends on the late weights.
+#[test]
+fn late_parameter_weights_apply_from_their_sample_on() {
+    let model = mhe_support::office5_model(MapForm::Bounded);
+    let excitation = Multisine::new(5, 11);
+    let settings = MheSettings {
+        horizon: 6,
+        ..MheSettings::learned()
+    };
+    let late = lbmpc::mhe::GroupValues {
+        capacitance: 1000.0,
+        ..settings.pp
+    };
+    let from = 8;
+    let run_with = |late_pp| {
+        let mut plant = mhe_support::learned_plant(&model, 3);
+        let p0 = model.random_params(1);
+        let mut mhe =
+            MovingHorizonEstimator::new(model.clone(), settings.clone(), p0).expect("mhe");
+        let run = run_identification(
+            &mut plant,
+            &excitation,
+            &mut mhe,
+            &IdentificationConfig {
+                samples: 14,
+                prediction_horizon: 3,
+                late_pp,
+                ..IdentificationConfig::default()
+            },
+        )
+        .expect("runs");
+        (run, mhe.settings().pp)
+    };
+    let (plain, plain_pp) = run_with(None);
+    let (switched, switched_pp) = run_with(Some((from, late)));
+    assert_eq!(plain_pp, settings.pp);
+    assert_eq!(switched_pp, late);
+    let estimates = |r: &lbmpc::identification::IdentificationRun| -> Vec<Vec<f64>> {
+        r.records.iter().map(|s| s.estimate.clone()).collect()
+    };
+    let (a, b) = (estimates(&plain), estimates(&switched));
+    assert_eq!(a.len(), 14);
+    assert_eq!(a[..from], b[..from], "identical before the switch");
+    assert!(
+        (from..14).any(|k| a[k] != b[k]),
+        "the heavier capacitance weight changes the estimates after it"
+    );
+    assert_ne!(plain.report.final_params, switched.report.final_params);
+}

@@ -48,7 +48,8 @@ use serde::{Deserialize, Serialize};
 pub use backoff::{BackoffChoice, BackoffRule, EarnedBackoff, PredictionErrors};
 pub use settings::{
     control_pp_for, AdaptiveSettings, Excitation, Identification, IterationLimits,
-    CONTROL_PP_CAPACITANCE, HIDDEN_DEFAULT, MONOTONE_SETPOINTS_DEFAULT,
+    CONTROL_PP_CAPACITANCE, CONTROL_PP_LEAD_SHARE_DEFAULT, HIDDEN_DEFAULT,
+    MONOTONE_SETPOINTS_DEFAULT,
 };
 pub use state::{AdaptiveState, ADAPTIVE_STATE_SCHEMA};
 pub use trust_region::InputRange;
@@ -189,6 +190,16 @@ pub enum AdaptiveError {
     /// are not (identify with `capped-setpoint`).
     #[error("cooling input `{0}` is the MPC's planning input, not one to identify with: use capped-setpoint")]
     PlanningInput(CoolingInput),
+    /// A setting is out of its range.
+    #[error("adaptive settings: {field} = {value}: {reason}")]
+    Setting {
+        /// The field of `AdaptiveSettings`.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// Why it is refused.
+        reason: &'static str,
+    },
     /// The state file could not be read or written.
     #[error("adaptive state {path}: {message}")]
     State {
@@ -326,6 +337,14 @@ impl AdaptiveController {
     ) -> Result<Self, AdaptiveError> {
         if model.spec().cooling_input == CoolingInput::EffectiveSetpoint {
             return Err(AdaptiveError::PlanningInput(model.spec().cooling_input));
+        }
+        let share = settings.control_pp_lead_share;
+        if !(0.0..=1.0).contains(&share) {
+            return Err(AdaptiveError::Setting {
+                field: "control_pp_lead_share",
+                value: share,
+                reason: "must lie in [0, 1]",
+            });
         }
         if let Some(pp) = settings.control_pp {
             settings

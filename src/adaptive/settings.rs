@@ -25,6 +25,11 @@ pub const HIDDEN_DEFAULT: usize = 5;
 /// day and night.
 pub const CONTROL_PP_CAPACITANCE: f64 = 1000.0;
 
+/// The share of identification, at its end, in which a new controller's MHE already uses
+/// its control-phase weights (`AdaptiveSettings::control_pp_lead_share`): the last quarter,
+/// i.e. the last of four days, so that C settles before the MPC plans with it.
+pub const CONTROL_PP_LEAD_SHARE_DEFAULT: f64 = 0.25;
+
 /// The MHE's parameter weights for the control phase that go with identification weights
 /// `pp`: the same, but C at [`CONTROL_PP_CAPACITANCE`].
 pub fn control_pp_for(pp: &GroupValues) -> GroupValues {
@@ -61,6 +66,12 @@ pub struct AdaptiveSettings {
     /// groups are replaced: with other `mhe.pp`, set this to `control_pp_for(&mhe.pp)`.
     #[serde(default)]
     pub control_pp: Option<GroupValues>,
+    /// The share of the identification samples, at their end, that already run with
+    /// `control_pp`, in [0, 1] (0, as in older states: from the first MPC sample on), so
+    /// the capacitances settle on identification data before the MPC plans with them
+    /// (docs/design.md §7.5).
+    #[serde(default)]
+    pub control_pp_lead_share: f64,
     /// The economic MPC. Its input bounds are narrowed to the identification's trust
     /// region ([`super::InputRange`]) before it runs.
     pub mpc: MpcSettings,
@@ -80,12 +91,20 @@ pub struct AdaptiveSettings {
 
 impl AdaptiveSettings {
     /// The estimator's parameter weights for the sample after `samples` processed ones:
-    /// `control_pp` once identification is over, else `mhe.pp`.
+    /// `control_pp` from [`control_pp_from`](Self::control_pp_from) on, else `mhe.pp`.
     pub fn mhe_pp_at(&self, samples: usize) -> GroupValues {
         match &self.control_pp {
-            Some(pp) if samples >= self.identification.samples => *pp,
+            Some(pp) if samples >= self.control_pp_from() => *pp,
             _ => self.mhe.pp,
         }
+    }
+
+    /// The first sample that runs with `control_pp`: the identification's length less its
+    /// `control_pp_lead_share` (rounded).
+    pub fn control_pp_from(&self) -> usize {
+        let n = self.identification.samples;
+        let lead = (self.control_pp_lead_share.clamp(0.0, 1.0) * n as f64).round() as usize;
+        n - lead.min(n)
     }
 
     /// The learned model's spec for `building` under these settings (form, zone, cooling
@@ -108,6 +127,7 @@ impl Default for AdaptiveSettings {
             hidden: HIDDEN_DEFAULT,
             mhe: MheSettings::learned(),
             control_pp: Some(control_pp_for(&MheSettings::learned().pp)),
+            control_pp_lead_share: CONTROL_PP_LEAD_SHARE_DEFAULT,
             mpc: MpcSettings {
                 comfort_backoff_k: MpcSettings::LEARNED_COMFORT_BACKOFF_K,
                 ..MpcSettings::learned()

@@ -13,7 +13,8 @@ use super::{
 };
 use crate::adaptive::{
     control_pp_for, AdaptiveController, AdaptiveSettings, BackoffRule, BmsSample, Excitation,
-    Identification, IterationLimits, OfflineStart, HIDDEN_DEFAULT, MONOTONE_SETPOINTS_DEFAULT,
+    Identification, IterationLimits, OfflineStart, CONTROL_PP_LEAD_SHARE_DEFAULT, HIDDEN_DEFAULT,
+    MONOTONE_SETPOINTS_DEFAULT,
 };
 use crate::excitation::MultisineSettings;
 use crate::identification::{IdentificationConfig, IdentificationScorer, ScoredSample};
@@ -136,6 +137,9 @@ pub struct MheIdentification {
     pub settings: MheSettings,
     /// The MHE's parameter weights once the MPC takes over (`AdaptiveSettings::control_pp`).
     pub control_pp: Option<GroupValues>,
+    /// The share of the phase, at its end, run with `control_pp`
+    /// (`AdaptiveSettings::control_pp_lead_share`).
+    pub control_pp_lead_share: f64,
     /// The multisine of the phase (its T_cs range is also LBMPC's trust region).
     pub excitation: MultisineSettings,
     /// Offline start: fit the parameters to this historical log first (its weather and
@@ -153,6 +157,7 @@ impl Default for MheIdentification {
             hidden: HIDDEN_DEFAULT,
             settings: MheSettings::learned(),
             control_pp: Some(control_pp_for(&MheSettings::learned().pp)),
+            control_pp_lead_share: CONTROL_PP_LEAD_SHARE_DEFAULT,
             excitation: MultisineSettings::default(),
             offline: None,
         }
@@ -178,6 +183,7 @@ impl MheIdentification {
             hidden: self.hidden,
             mhe: self.settings.clone(),
             control_pp: self.control_pp,
+            control_pp_lead_share: self.control_pp_lead_share,
             mpc: LbmpcController::default_settings(),
             identification: Identification {
                 samples: span.n_samples,

@@ -32,7 +32,7 @@ pub use scorer::{IdentificationScorer, ScoredSample};
 
 use crate::building::BuildingError;
 use crate::excitation::Multisine;
-use crate::mhe::{MheError, MovingHorizonEstimator};
+use crate::mhe::{GroupValues, MheError, MovingHorizonEstimator};
 use crate::model::learned::SimulationError;
 use crate::model::MapForm;
 use crate::plant::SimError;
@@ -94,6 +94,10 @@ pub struct IdentificationConfig {
     pub missing_seed: u64,
     /// Keep the per-sample estimates, measurements and truths in the run.
     pub record_samples: bool,
+    /// From sample k on, the MHE's parameter weights become these (the adaptive
+    /// controller's `control_pp` with its `control_pp_lead`, docs/design.md §7.5); `None`:
+    /// the estimator's own throughout.
+    pub late_pp: Option<(usize, GroupValues)>,
 }
 
 impl Default for IdentificationConfig {
@@ -106,6 +110,7 @@ impl Default for IdentificationConfig {
             missing_fraction: 0.0,
             missing_seed: 0,
             record_samples: true,
+            late_pp: None,
         }
     }
 }
@@ -318,7 +323,12 @@ pub fn run_identification(
     let mut mask_rng = ChaCha8Rng::seed_from_u64(config.missing_seed);
     let mut sample = plant.measure()?;
     let mut u_prev: Option<Vec<f64>> = None;
-    for _ in 0..config.samples {
+    for k in 0..config.samples {
+        if let Some((from, pp)) = config.late_pp {
+            if k == from {
+                mhe.set_param_weights(pp)?;
+            }
+        }
         let t_s = plant.time_s();
         let d = plant.model_disturbance(t_s);
         let mut y = sample.measured.clone();

@@ -228,8 +228,10 @@ impl MpcSettings {
     /// through quiet nights (§7.5): LBMPC over EXMPC with 0.4 / 0.2 / 0.1 K +4.4 / +2.4 /
     /// +1.3 % on the Miami week and +4.5 / +2.4 / +1.4 % on the embedded one, for a
     /// discomfort of 0 / 0.001-0.005 / 0.054-0.058 K·h/zone (EXMPC's: 0.16-0.17); with no
-    /// back-off 0.55 (two-node, seed 1).
-    pub const LEARNED_COMFORT_BACKOFF_K: f64 = 0.1;
+    /// back-off 0.55 (two-node, seed 1). With the monotone networks and the held C
+    /// (docs/results.md, issue 20) 0.05 K: +0.7-0.8 % on both weeks and both Miami seeds,
+    /// discomfort 0.16-0.17, as EXMPC's.
+    pub const LEARNED_COMFORT_BACKOFF_K: f64 = 0.05;
 
     /// The defaults for the learned model (LBMPC): warm starts repaired by re-simulation
     /// (it does not help EXMPC). The experiment's LBMPC uses them
