@@ -100,7 +100,7 @@ struct Args {
     #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
     every: u64,
     /// LBMPC's comfort back-off: K (it plans for the band narrowed by this on each side;
-    /// default 0.1), or `earned` (per horizon step and side, the 90 % quantile of its own
+    /// default 0.05), or `earned` (per horizon step and side, the 90 % quantile of its own
     /// plans' zone-prediction errors over the last day, the constant until it knows enough;
     /// docs/design.md §10.4), `earned:Q` (the same at quantile Q) or `earned:Q:S` (nodes
     /// past step S take step S's errors; `earned:0.9:1` is one back-off from the one-step
