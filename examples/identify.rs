@@ -30,7 +30,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 use lbmpc::adaptive::{
-    CONTROL_PP_CAPACITANCE, CONTROL_PP_LEAD_SHARE_DEFAULT, HIDDEN_DEFAULT,
+    control_pp_start, CONTROL_PP_CAPACITANCE, CONTROL_PP_LEAD_SHARE_DEFAULT, HIDDEN_DEFAULT,
     MONOTONE_SETPOINTS_DEFAULT,
 };
 use lbmpc::building::Building;
@@ -163,7 +163,7 @@ struct Cli {
     /// (docs/design.md §7.5); 0: --pp-c throughout.
     #[arg(long, value_name = "S", default_value_t = CONTROL_PP_LEAD_SHARE_DEFAULT, value_parser = fraction)]
     control_pp_lead: f64,
-    /// The capacitances' weight over the last --control-pp-lead samples.
+    /// The capacitances' weight over that last share of identification.
     #[arg(long, value_name = "W", default_value_t = CONTROL_PP_CAPACITANCE, value_parser = finite, allow_negative_numbers = true)]
     control_pp_c: f64,
     /// Convergence threshold on the zones-and-T_sc RMSE, K.
@@ -285,8 +285,8 @@ impl TryFrom<Cli> for Args {
             .validate()
             .map_err(|e| format!("MHE settings: {e}"))?;
         let samples = (c.days * 86_400.0 / settings.dt_s).round() as usize;
-        let lead = (c.control_pp_lead * samples as f64).round() as usize;
-        let late_pp = if lead == 0 {
+        let from = control_pp_start(samples, c.control_pp_lead);
+        let late_pp = if from == samples {
             None
         } else {
             let pp = GroupValues {
@@ -296,7 +296,7 @@ impl TryFrom<Cli> for Args {
             settings
                 .with_param_weights(pp)
                 .map_err(|e| format!("--control-pp-c {}: {e}", c.control_pp_c))?;
-            Some((samples - lead.min(samples), pp))
+            Some((from, pp))
         };
         Ok(Self {
             form: c.form,
@@ -365,6 +365,12 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
             ""
         }
     );
+    if let Some((from, pp)) = a.late_pp {
+        println!(
+            "MHE Pp on C: {} until sample {from}, then {} (the control phase's)",
+            a.settings.pp.capacitance, pp.capacitance
+        );
+    }
     let mut plant: Box<dyn IdentificationPlant> = if a.learned_plant {
         let p_true = reference_params(&model, &building)?;
         let n = building.n_zones();

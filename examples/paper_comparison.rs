@@ -241,6 +241,9 @@ struct Args {
     /// §7.5).
     #[arg(long, value_name = "W", value_parser = px_weight)]
     mhe_memory: Option<f64>,
+    /// The MHE's window M, samples (default 24, 2 h; docs/design.md §7.1).
+    #[arg(long, value_name = "M", value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    mhe_horizon: Option<u64>,
     /// Ipopt's linear solver for the solves whose settings name none, i.e. the MPCs':
     /// rust-ldl (this crate's sparse LDLᵀ, the default) or mumps (Debian's Ipopt
     /// default); ma57, ma86, ma97 or pardiso where Ipopt finds them. The MHE's settings
@@ -716,6 +719,9 @@ fn main() -> ExitCode {
         }
         if let Some(hold) = args.mhe_idle_hold {
             mhe.idle_hold = hold;
+        }
+        if let Some(m) = args.mhe_horizon {
+            mhe.horizon = m as usize;
         }
         if let Some(w) = args.mhe_memory {
             mhe.memory = TransitionMemory::with_weight(w);

@@ -766,6 +766,26 @@ fn unknown_options_and_bad_values_exit_with_2() {
             &["--horizon", "'0'", "1..=10000"],
         ),
         ("identify", &["--pw-zone", "-1"], &["MHE settings", "pw"]),
+        (
+            "identify",
+            &["--control-pp-lead", "1.5"],
+            &["--control-pp-lead", "'1.5'", "must lie in [0, 1)"],
+        ),
+        (
+            "identify",
+            &["--control-pp-c", "-5"],
+            &["--control-pp-c -5", "pp"],
+        ),
+        (
+            "paper_comparison",
+            &["--mhe-horizon", "0"],
+            &["--mhe-horizon", "'0'", "1..=10000"],
+        ),
+        (
+            "paper_comparison",
+            &["--mhe-control-pp-lead", "2"],
+            &["--mhe-control-pp-lead", "`2` is not a share in [0, 1]"],
+        ),
         ("identify", &["--days"], &["--days", "a value is required"]),
         ("identify", &["extra"], &["unexpected argument 'extra'"]),
         (

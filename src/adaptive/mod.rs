@@ -47,8 +47,8 @@ use serde::{Deserialize, Serialize};
 
 pub use backoff::{BackoffChoice, BackoffRule, EarnedBackoff, PredictionErrors};
 pub use settings::{
-    control_pp_for, AdaptiveSettings, Excitation, Identification, IterationLimits,
-    CONTROL_PP_CAPACITANCE, CONTROL_PP_LEAD_SHARE_DEFAULT, HIDDEN_DEFAULT,
+    control_pp_for, control_pp_start, AdaptiveSettings, Excitation, Identification,
+    IterationLimits, CONTROL_PP_CAPACITANCE, CONTROL_PP_LEAD_SHARE_DEFAULT, HIDDEN_DEFAULT,
     MONOTONE_SETPOINTS_DEFAULT,
 };
 pub use state::{AdaptiveState, ADAPTIVE_STATE_SCHEMA};

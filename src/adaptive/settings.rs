@@ -30,6 +30,13 @@ pub const CONTROL_PP_CAPACITANCE: f64 = 1000.0;
 /// i.e. the last of four days, so that C settles before the MPC plans with it.
 pub const CONTROL_PP_LEAD_SHARE_DEFAULT: f64 = 0.25;
 
+/// The first of `samples` identification samples that runs with the control-phase weights
+/// when their last `lead_share` (clamped to [0, 1], rounded to a sample) does.
+pub fn control_pp_start(samples: usize, lead_share: f64) -> usize {
+    let lead = (lead_share.clamp(0.0, 1.0) * samples as f64).round() as usize;
+    samples - lead.min(samples)
+}
+
 /// The MHE's parameter weights for the control phase that go with identification weights
 /// `pp`: the same, but C at [`CONTROL_PP_CAPACITANCE`].
 pub fn control_pp_for(pp: &GroupValues) -> GroupValues {
@@ -102,9 +109,7 @@ impl AdaptiveSettings {
     /// The first sample that runs with `control_pp`: the identification's length less its
     /// `control_pp_lead_share` (rounded).
     pub fn control_pp_from(&self) -> usize {
-        let n = self.identification.samples;
-        let lead = (self.control_pp_lead_share.clamp(0.0, 1.0) * n as f64).round() as usize;
-        n - lead.min(n)
+        control_pp_start(self.identification.samples, self.control_pp_lead_share)
     }
 
     /// The learned model's spec for `building` under these settings (form, zone, cooling
