@@ -674,7 +674,7 @@ fn the_estimator_holds_the_capacitances_harder_once_the_mpc_takes_over() {
         ..AdaptiveSettings::default()
     };
     let e = AdaptiveController::new(&building, bad, 1).err().unwrap();
-    assert!(e.to_string().contains("pp"), "{e}");
+    assert!(e.to_string().contains("control_pp: "), "{e}");
     let bad_share = AdaptiveSettings {
         control_pp_lead_share: 1.5,
         ..AdaptiveSettings::default()

@@ -190,6 +190,9 @@ pub enum AdaptiveError {
     /// are not (identify with `capped-setpoint`).
     #[error("cooling input `{0}` is the MPC's planning input, not one to identify with: use capped-setpoint")]
     PlanningInput(CoolingInput),
+    /// The control phase's parameter weights cannot work with the estimator's settings.
+    #[error("adaptive settings: control_pp: {0}")]
+    ControlPp(crate::mhe::SettingsError),
     /// A setting is out of its range.
     #[error("adaptive settings: {field} = {value}: {reason}")]
     Setting {
@@ -350,7 +353,7 @@ impl AdaptiveController {
             settings
                 .mhe
                 .with_param_weights(pp)
-                .map_err(MheError::from)?;
+                .map_err(AdaptiveError::ControlPp)?;
         }
         let n = model.n_zones();
         let multisine = match &settings.identification.excitation {
