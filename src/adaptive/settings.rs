@@ -67,8 +67,9 @@ pub struct AdaptiveSettings {
     pub hidden: usize,
     /// The estimator.
     pub mhe: MheSettings,
-    /// The estimator's parameter weights Pp from the first MPC sample on (`None`: `mhe.pp`
-    /// throughout, as in states saved before it). Identification must move the parameters
+    /// The estimator's parameter weights Pp of the control phase, from
+    /// [`control_pp_from`](Self::control_pp_from) on (`None`: `mhe.pp` throughout, as in
+    /// states saved before it). Identification must move the parameters
     /// far from their start; the control phase only tracks (docs/design.md §7.5). All
     /// groups are replaced: with other `mhe.pp`, set this to `control_pp_for(&mhe.pp)`.
     #[serde(default)]

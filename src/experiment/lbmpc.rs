@@ -135,7 +135,8 @@ pub struct MheIdentification {
     pub hidden: usize,
     /// MHE settings.
     pub settings: MheSettings,
-    /// The MHE's parameter weights once the MPC takes over (`AdaptiveSettings::control_pp`).
+    /// The MHE's parameter weights of the control phase, from the last
+    /// `control_pp_lead_share` of this phase on (`AdaptiveSettings::control_pp`).
     pub control_pp: Option<GroupValues>,
     /// The share of the phase, at its end, run with `control_pp`
     /// (`AdaptiveSettings::control_pp_lead_share`).

@@ -95,7 +95,7 @@ pub struct IdentificationConfig {
     /// Keep the per-sample estimates, measurements and truths in the run.
     pub record_samples: bool,
     /// From sample k on, the MHE's parameter weights become these (the adaptive
-    /// controller's `control_pp` with its `control_pp_lead`, docs/design.md §7.5); `None`:
+    /// controller's `control_pp` from `control_pp_from()`, docs/design.md §7.5); `None`:
     /// the estimator's own throughout.
     pub late_pp: Option<(usize, GroupValues)>,
 }
