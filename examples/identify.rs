@@ -31,7 +31,7 @@ use clap::Parser;
 
 use lbmpc::adaptive::{
     control_pp_start, CONTROL_PP_CAPACITANCE, CONTROL_PP_LEAD_SHARE_DEFAULT, HIDDEN_DEFAULT,
-    MONOTONE_SETPOINTS_DEFAULT,
+    LATE_HORIZON_DEFAULT, MONOTONE_SETPOINTS_DEFAULT,
 };
 use lbmpc::building::Building;
 use lbmpc::excitation::{ExcitationRange, Multisine};
@@ -166,6 +166,11 @@ struct Cli {
     /// The capacitances' weight over that last share of identification.
     #[arg(long, value_name = "W", default_value_t = CONTROL_PP_CAPACITANCE, value_parser = finite, allow_negative_numbers = true)]
     control_pp_c: f64,
+    /// The MHE window M over that last share of identification, as the adaptive
+    /// controller's `late_horizon` (docs/design.md §7.5; give --horizon's value to keep one
+    /// window throughout).
+    #[arg(long, value_name = "N", default_value_t = LATE_HORIZON_DEFAULT as u64, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    late_horizon: u64,
     /// Convergence threshold on the zones-and-T_sc RMSE, K.
     #[arg(long, value_name = "K", default_value_t = 0.75, value_parser = positive, allow_negative_numbers = true)]
     threshold: f64,
@@ -243,6 +248,8 @@ struct Args {
     settings: MheSettings,
     /// From this sample on, these parameter weights (the control phase's lead).
     late_pp: Option<(usize, GroupValues)>,
+    /// From this sample on, this MHE window (the control phase's lead).
+    late_horizon: Option<(usize, usize)>,
     threshold: f64,
     offline_start: Option<PathBuf>,
     offline_passes: usize,
@@ -298,6 +305,8 @@ impl TryFrom<Cli> for Args {
                 .map_err(|e| format!("--control-pp-c {}: {e}", c.control_pp_c))?;
             Some((from, pp))
         };
+        let late_horizon = (from < samples && c.late_horizon as usize != settings.horizon)
+            .then_some((from, c.late_horizon as usize));
         Ok(Self {
             form: c.form,
             zone: c.zone,
@@ -318,6 +327,7 @@ impl TryFrom<Cli> for Args {
             records: c.records,
             settings,
             late_pp,
+            late_horizon,
             threshold: c.threshold,
             offline_start: c.offline_start,
             offline_passes: c.offline_passes as usize,
@@ -371,6 +381,12 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
             a.settings.pp.capacitance, pp.capacitance
         );
     }
+    if let Some((from, m)) = a.late_horizon {
+        println!(
+            "MHE window: {} samples until sample {from}, then {m}",
+            a.settings.horizon
+        );
+    }
     let mut plant: Box<dyn IdentificationPlant> = if a.learned_plant {
         let p_true = reference_params(&model, &building)?;
         let n = building.n_zones();
@@ -419,6 +435,7 @@ fn run(a: Args, weather: Weather, log: Option<BmsLog>) -> Result<(), Box<dyn std
         missing_fraction: a.missing,
         record_samples: a.records.is_some(),
         late_pp: a.late_pp,
+        late_horizon: a.late_horizon,
         ..IdentificationConfig::default()
     };
     let started = std::time::Instant::now();

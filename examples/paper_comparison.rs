@@ -47,7 +47,7 @@ use std::time::{Duration, Instant};
 use clap::Parser;
 use lbmpc::adaptive::{
     control_pp_for, BackoffChoice, OfflineStart, CONTROL_PP_LEAD_SHARE_DEFAULT, HIDDEN_DEFAULT,
-    MONOTONE_SETPOINTS_DEFAULT,
+    LATE_HORIZON_DEFAULT, MONOTONE_SETPOINTS_DEFAULT,
 };
 use lbmpc::excitation::ExcitationRange;
 use lbmpc::experiment::{
@@ -244,6 +244,11 @@ struct Args {
     /// The MHE's window M, samples (default 24, 2 h; docs/design.md §7.1).
     #[arg(long, value_name = "M", value_parser = clap::value_parser!(u64).range(1..=10_000))]
     mhe_horizon: Option<u64>,
+    /// The MHE's window over the last --mhe-control-pp-lead of identification, samples
+    /// (default 48, 4 h; the control phase runs --mhe-horizon; docs/design.md §7.5; give
+    /// --mhe-horizon's value to keep one window throughout).
+    #[arg(long, value_name = "M", default_value_t = LATE_HORIZON_DEFAULT as u64, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    mhe_late_horizon: u64,
     /// Ipopt's linear solver for the solves whose settings name none, i.e. the MPCs':
     /// rust-ldl (this crate's sparse LDLᵀ, the default) or mumps (Debian's Ipopt
     /// default); ma57, ma86, ma97 or pardiso where Ipopt finds them. The MHE's settings
@@ -741,6 +746,7 @@ fn main() -> ExitCode {
         settings: mhe,
         control_pp: Some(control_pp),
         control_pp_lead_share: args.mhe_control_pp_lead,
+        late_horizon: Some(args.mhe_late_horizon as usize),
         excitation: args.excitation.settings(),
         offline,
     }));

@@ -1,12 +1,12 @@
 //! The embeddable adaptive controller on the plant: it runs from BMS data and a forecast
 //! alone, one saved and restored mid-run continues with exactly the same outputs as the
 //! uninterrupted one, an RBC identification learns its trust region from the inputs it
-//! applied, the estimator holds the capacitances harder once the MPC runs, and bad input is
-//! a clear error.
+//! applied, the estimator holds the capacitances harder once the MPC runs and looks further
+//! back over the end of identification, and bad input is a clear error.
 
 use lbmpc::adaptive::{
     AdaptiveController, AdaptiveError, AdaptiveSettings, BackoffRule, BmsSample, EarnedBackoff,
-    Excitation, Identification, CONTROL_PP_CAPACITANCE,
+    Excitation, Identification, CONTROL_PP_CAPACITANCE, LATE_HORIZON_DEFAULT,
 };
 use lbmpc::building::Building;
 use lbmpc::experiment::bms_sample;
@@ -683,4 +683,87 @@ fn the_estimator_holds_the_capacitances_harder_once_the_mpc_takes_over() {
         .err()
         .unwrap();
     assert!(e.to_string().contains("control_pp_lead_share = 1.5"), "{e}");
+}
+
+#[test]
+fn the_estimator_looks_further_back_over_the_last_share_of_identification() {
+    let four_days = AdaptiveSettings {
+        identification: Identification {
+            samples: 4 * 288,
+            ..Identification::default()
+        },
+        ..AdaptiveSettings::default()
+    };
+    assert_eq!(four_days.late_horizon, Some(LATE_HORIZON_DEFAULT));
+    assert_eq!(four_days.mhe_horizon_at(3 * 288 - 1), four_days.mhe.horizon);
+    assert_eq!(four_days.mhe_horizon_at(3 * 288), LATE_HORIZON_DEFAULT);
+    assert_eq!(four_days.mhe_horizon_at(4 * 288 - 1), LATE_HORIZON_DEFAULT);
+    assert_eq!(four_days.mhe_horizon_at(4 * 288), four_days.mhe.horizon);
+
+    // Four samples at M = 4, four at M = 6 (the window fills from 4 to 6 intervals), then
+    // the MPC with M = 4 again: the window drops its two oldest samples at the hand-off.
+    let (building, env, mut sim, t0) = office5_plant(6.0, SimulatorConfig::default());
+    let horizon = 12;
+    let settings = AdaptiveSettings {
+        control_pp_lead_share: 0.5,
+        late_horizon: Some(6),
+        ..short_settings(MheSettings::learned(), 4, horizon, 8)
+    };
+    let one_window = AdaptiveSettings {
+        late_horizon: None,
+        ..settings.clone()
+    };
+    let mut a = AdaptiveController::new(&building, settings, 2).unwrap();
+    let mut b: Option<AdaptiveController> = None;
+    let mut c = AdaptiveController::new(&building, one_window, 2).unwrap();
+    let samples = 11;
+    let forecast = Forecast::new(&env, t0, 300.0, samples + horizon + 1);
+    let state_file =
+        std::env::temp_dir().join(format!("lbmpc-late-horizon-{}.json", std::process::id()));
+    let mut m = sim.measure(&env).unwrap();
+    for k in 0..samples {
+        let view = forecast.view(k, horizon).unwrap();
+        let f = view.learned_mpc_forecast();
+        let sample = bms_sample(&m, &view);
+        let out = a.step(&sample, &f).unwrap();
+        let out_c = c.step(&sample, &f).unwrap();
+        let (window, in_force) = match k {
+            0..4 => (k, 4),
+            4..8 => (k.min(6), 6),
+            _ => (4, 4),
+        };
+        assert_eq!(out.estimate.window, window, "sample {k}");
+        assert_eq!(a.mhe_settings().horizon, in_force, "sample {k}");
+        assert_eq!(c.mhe_settings().horizon, 4, "sample {k}");
+        assert_eq!(out.mpc.is_some(), k >= 8, "sample {k}");
+        if k <= 4 {
+            assert_eq!(out.estimate.params, out_c.estimate.params, "sample {k}");
+        } else if k == 5 {
+            assert_ne!(
+                out.estimate.params, out_c.estimate.params,
+                "the longer window is used"
+            );
+        }
+        // Saved with the longer window just full (its next solve warm), the restored
+        // controller goes on exactly.
+        if let Some(b) = b.as_mut() {
+            let out_b = b.step(&sample, &f).unwrap();
+            assert_eq!(out_b.estimate.window, window, "sample {k}: restored");
+            assert_eq!(out_b.estimate.params, out.estimate.params, "sample {k}");
+            assert_eq!(out_b.u, out.u, "sample {k}");
+        }
+        if k == 6 {
+            a.save(&state_file).unwrap();
+            b = Some(AdaptiveController::load(&state_file).unwrap());
+        }
+        m = sim.advance(&out.u, &env).unwrap();
+    }
+    let _ = std::fs::remove_file(&state_file);
+
+    let bad = AdaptiveSettings {
+        late_horizon: Some(0),
+        ..AdaptiveSettings::default()
+    };
+    let e = AdaptiveController::new(&building, bad, 1).err().unwrap();
+    assert!(e.to_string().contains("late_horizon = 0"), "{e}");
 }

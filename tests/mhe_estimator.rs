@@ -1,10 +1,12 @@
 //! The estimator's behaviour: errors as values, the first samples, the growing window,
-//! warm starts, and missing measurements.
+//! warm starts, a window resized mid-run, and missing measurements.
 
 mod mhe_support;
 
 use lbmpc::excitation::Multisine;
-use lbmpc::mhe::{MheError, MheSettings, MovingHorizonEstimator};
+use lbmpc::mhe::{
+    MemoryState, MheError, MheSettings, MovingHorizonEstimator, Transition, TransitionMemory,
+};
 use lbmpc::model::MapForm;
 
 fn estimator(horizon: usize, seed: u64) -> MovingHorizonEstimator {
@@ -128,6 +130,70 @@ fn window_grows_then_slides_with_warm_starts() {
         .iter()
         .zip(lo.iter().zip(&hi))
         .all(|(p, (l, h))| p >= l && p <= h));
+}
+
+#[test]
+fn a_resized_window_fills_or_drops_and_keeps_what_leaves_it_in_the_memory() {
+    let model = mhe_support::office5_model(MapForm::Bounded);
+    let mut plant = mhe_support::learned_plant(&model, 3);
+    let excitation = Multisine::new(5, 4);
+    let data = mhe_support::record(&mut plant, &excitation, 22);
+    let settings = MheSettings {
+        horizon: 4,
+        memory: TransitionMemory::with_weight(12.5),
+        ..MheSettings::default()
+    };
+    let memory_settings = settings.memory;
+    let p0 = model.random_params(2);
+    let mut mhe = MovingHorizonEstimator::new(model.clone(), settings, p0).expect("valid");
+    assert!(matches!(mhe.set_horizon(0), Err(MheError::Settings(_))));
+    assert_eq!(
+        mhe.settings().horizon,
+        4,
+        "a refused window changes nothing"
+    );
+    let mut u_prev: Option<Vec<f64>> = None;
+    for (k, (y, d, u)) in data.iter().enumerate() {
+        if k == 8 {
+            mhe.set_horizon(8).expect("longer");
+            assert_eq!(mhe.window().len(), 5, "a longer window fills as it goes");
+        }
+        if k == 16 {
+            mhe.set_horizon(3).expect("shorter");
+            assert_eq!(
+                mhe.window().len(),
+                4,
+                "a shorter window drops its oldest now"
+            );
+            assert_eq!(mhe.window().oldest(), Some(12));
+            // Every transition that has left the window, slid or dropped, is remembered,
+            // in order.
+            let mut expected = MemoryState::default();
+            for w in data[..13].windows(2) {
+                let t = Transition::from_samples(&model, &w[0].0, &w[0].1, &w[0].2, &w[1].0)
+                    .expect("complete data");
+                expected.remember(&memory_settings, t);
+            }
+            assert_eq!(*mhe.memory(), expected);
+        }
+        let est = mhe.step(y, d, u_prev.as_deref()).expect("step");
+        let want = match k {
+            0..8 => k.min(4),
+            8..16 => (k - 3).min(8),
+            _ => 3,
+        };
+        assert_eq!(est.window, want, "sample {k}");
+        if k > 0 {
+            assert!(est.accepted, "sample {k}: {:?}", est.status);
+        }
+        // Warm starts only on a full window whose length did not just change.
+        assert_eq!(
+            est.warm,
+            (5..8).contains(&k) || (12..16).contains(&k) || k > 16,
+            "sample {k}"
+        );
+        u_prev = Some(u.clone());
+    }
 }
 
 #[test]

@@ -49,7 +49,7 @@ pub use backoff::{BackoffChoice, BackoffRule, EarnedBackoff, PredictionErrors};
 pub use settings::{
     control_pp_for, control_pp_start, AdaptiveSettings, Excitation, Identification,
     IterationLimits, CONTROL_PP_CAPACITANCE, CONTROL_PP_LEAD_SHARE_DEFAULT, HIDDEN_DEFAULT,
-    MONOTONE_SETPOINTS_DEFAULT,
+    LATE_HORIZON_DEFAULT, MONOTONE_SETPOINTS_DEFAULT,
 };
 pub use state::{AdaptiveState, ADAPTIVE_STATE_SCHEMA};
 pub use trust_region::InputRange;
@@ -349,6 +349,13 @@ impl AdaptiveController {
                 reason: "must lie in [0, 1]",
             });
         }
+        if settings.late_horizon == Some(0) {
+            return Err(AdaptiveError::Setting {
+                field: "late_horizon",
+                value: 0.0,
+                reason: "must be at least 1 sample",
+            });
+        }
         if let Some(pp) = settings.control_pp {
             settings
                 .mhe
@@ -480,8 +487,9 @@ impl AdaptiveController {
         &self.settings
     }
 
-    /// The estimator's settings in force: `settings().mhe` with the parameter weights of
-    /// the phase (`AdaptiveSettings::mhe_pp_at`) from the first sample of that phase on.
+    /// The estimator's settings in force: `settings().mhe` with the parameter weights and
+    /// window of the phase (`AdaptiveSettings::mhe_pp_at`, `mhe_horizon_at`) from the first
+    /// sample of that phase on.
     pub fn mhe_settings(&self) -> &MheSettings {
         self.mhe.settings()
     }
@@ -558,6 +566,10 @@ impl AdaptiveController {
         let pp = self.settings.mhe_pp_at(self.samples);
         if pp != self.mhe.settings().pp {
             self.mhe.set_param_weights(pp)?;
+        }
+        let horizon = self.settings.mhe_horizon_at(self.samples);
+        if horizon != self.mhe.settings().horizon {
+            self.mhe.set_horizon(horizon)?;
         }
         let estimate =
             self.mhe

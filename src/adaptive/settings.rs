@@ -30,6 +30,12 @@ pub const CONTROL_PP_CAPACITANCE: f64 = 1000.0;
 /// i.e. the last of four days, so that C settles before the MPC plans with it.
 pub const CONTROL_PP_LEAD_SHARE_DEFAULT: f64 = 0.25;
 
+/// The MHE window M over the last `control_pp_lead_share` of a new controller's
+/// identification (`AdaptiveSettings::late_horizon`): 48 samples, 4 hours, longer than the
+/// zones' mass time constant (about 2.8 h), so the parameters the MPC starts from are fitted
+/// on windows that see the mass respond; the control phase returns to `mhe.horizon`.
+pub const LATE_HORIZON_DEFAULT: usize = 48;
+
 /// The first of `samples` identification samples that runs with the control-phase weights
 /// when their last `lead_share` (clamped to [0, 1], rounded to a sample) does.
 pub fn control_pp_start(samples: usize, lead_share: f64) -> usize {
@@ -80,6 +86,11 @@ pub struct AdaptiveSettings {
     /// (docs/design.md §7.5).
     #[serde(default)]
     pub control_pp_lead_share: f64,
+    /// The estimator's window M over the same last share of identification (`None`, as in
+    /// older states: `mhe.horizon` throughout); the control phase runs `mhe.horizon`
+    /// (docs/design.md §7.5).
+    #[serde(default)]
+    pub late_horizon: Option<usize>,
     /// The economic MPC. Its input bounds are narrowed to the identification's trust
     /// region ([`super::InputRange`]) before it runs.
     pub mpc: MpcSettings,
@@ -104,6 +115,18 @@ impl AdaptiveSettings {
         match &self.control_pp {
             Some(pp) if samples >= self.control_pp_from() => *pp,
             _ => self.mhe.pp,
+        }
+    }
+
+    /// The estimator's window M for the sample after `samples` processed ones:
+    /// `late_horizon` from [`control_pp_from`](Self::control_pp_from) until the MPC takes
+    /// over, else `mhe.horizon`.
+    pub fn mhe_horizon_at(&self, samples: usize) -> usize {
+        match self.late_horizon {
+            Some(m) if (self.control_pp_from()..self.identification.samples).contains(&samples) => {
+                m
+            }
+            _ => self.mhe.horizon,
         }
     }
 
@@ -134,6 +157,7 @@ impl Default for AdaptiveSettings {
             mhe: MheSettings::learned(),
             control_pp: Some(control_pp_for(&MheSettings::learned().pp)),
             control_pp_lead_share: CONTROL_PP_LEAD_SHARE_DEFAULT,
+            late_horizon: Some(LATE_HORIZON_DEFAULT),
             mpc: MpcSettings {
                 comfort_backoff_k: MpcSettings::LEARNED_COMFORT_BACKOFF_K,
                 ..MpcSettings::learned()

@@ -14,7 +14,7 @@ use super::{
 use crate::adaptive::{
     control_pp_for, AdaptiveController, AdaptiveSettings, BackoffRule, BmsSample, Excitation,
     Identification, IterationLimits, OfflineStart, CONTROL_PP_LEAD_SHARE_DEFAULT, HIDDEN_DEFAULT,
-    MONOTONE_SETPOINTS_DEFAULT,
+    LATE_HORIZON_DEFAULT, MONOTONE_SETPOINTS_DEFAULT,
 };
 use crate::excitation::MultisineSettings;
 use crate::identification::{IdentificationConfig, IdentificationScorer, ScoredSample};
@@ -141,6 +141,8 @@ pub struct MheIdentification {
     /// The share of the phase, at its end, run with `control_pp`
     /// (`AdaptiveSettings::control_pp_lead_share`).
     pub control_pp_lead_share: f64,
+    /// The MHE's window over that same last share (`AdaptiveSettings::late_horizon`).
+    pub late_horizon: Option<usize>,
     /// The multisine of the phase (its T_cs range is also LBMPC's trust region).
     pub excitation: MultisineSettings,
     /// Offline start: fit the parameters to this historical log first (its weather and
@@ -159,6 +161,7 @@ impl Default for MheIdentification {
             settings: MheSettings::learned(),
             control_pp: Some(control_pp_for(&MheSettings::learned().pp)),
             control_pp_lead_share: CONTROL_PP_LEAD_SHARE_DEFAULT,
+            late_horizon: Some(LATE_HORIZON_DEFAULT),
             excitation: MultisineSettings::default(),
             offline: None,
         }
@@ -185,6 +188,7 @@ impl MheIdentification {
             mhe: self.settings.clone(),
             control_pp: self.control_pp,
             control_pp_lead_share: self.control_pp_lead_share,
+            late_horizon: self.late_horizon,
             mpc: LbmpcController::default_settings(),
             identification: Identification {
                 samples: span.n_samples,

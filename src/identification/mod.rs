@@ -98,6 +98,10 @@ pub struct IdentificationConfig {
     /// controller's `control_pp` from `control_pp_from()`, docs/design.md §7.5); `None`:
     /// the estimator's own throughout.
     pub late_pp: Option<(usize, GroupValues)>,
+    /// From sample k on, the MHE's window becomes M intervals (`(k, M)`; the adaptive
+    /// controller's `late_horizon` from `control_pp_from()`, docs/design.md §7.5); `None`:
+    /// the estimator's own throughout.
+    pub late_horizon: Option<(usize, usize)>,
 }
 
 impl Default for IdentificationConfig {
@@ -111,6 +115,7 @@ impl Default for IdentificationConfig {
             missing_seed: 0,
             record_samples: true,
             late_pp: None,
+            late_horizon: None,
         }
     }
 }
@@ -327,6 +332,11 @@ pub fn run_identification(
         if let Some((from, pp)) = config.late_pp {
             if k == from {
                 mhe.set_param_weights(pp)?;
+            }
+        }
+        if let Some((from, horizon)) = config.late_horizon {
+            if k == from {
+                mhe.set_horizon(horizon)?;
             }
         }
         let t_s = plant.time_s();

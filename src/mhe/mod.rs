@@ -171,12 +171,18 @@ impl MovingHorizonEstimator {
         }
     }
 
-    /// An estimator that continues from `snapshot` exactly as the one that took it.
+    /// An estimator that continues from `snapshot` exactly as the one that took it. The
+    /// window M in force is the snapshot's (its window's capacity less one), which
+    /// [`set_horizon`](Self::set_horizon) may have changed from `settings.horizon`.
     pub fn restore(
         model: LearnedModel,
         settings: MheSettings,
         snapshot: MheSnapshot,
     ) -> Result<Self, MheError> {
+        let settings = MheSettings {
+            horizon: snapshot.window.capacity().saturating_sub(1),
+            ..settings
+        };
         let mut mhe = Self::new(model, settings, snapshot.p_hat.clone())?;
         mhe.p_hat = snapshot.p_hat;
         mhe.window = snapshot.window;
@@ -228,6 +234,40 @@ impl MovingHorizonEstimator {
     /// control phase, docs/design.md §7.5); nothing else of the estimator changes.
     pub fn set_param_weights(&mut self, pp: GroupValues) -> Result<(), MheError> {
         self.settings = self.settings.with_param_weights(pp)?;
+        Ok(())
+    }
+
+    /// Changes the window to `horizon` intervals from the next sample on (docs/design.md
+    /// §7.5, the identification's late window). A longer window fills over the next
+    /// samples, as at the start; a shorter one drops its oldest samples now, their
+    /// transitions going into the memory as if they had slid out, and the next solve
+    /// starts cold. The arrival cost's x̄ comes from the previous window as always.
+    pub fn set_horizon(&mut self, horizon: usize) -> Result<(), MheError> {
+        let settings = MheSettings {
+            horizon,
+            ..self.settings.clone()
+        };
+        settings.validate()?;
+        while self.window.len() > horizon + 1 {
+            if self.settings.memory.is_on() && self.window.len() >= 2 {
+                let (first, second) = (self.window.node(0), self.window.node(1));
+                if let Some(t) = Transition::from_samples(
+                    &self.model,
+                    &first.y,
+                    &first.d,
+                    self.window.input(0),
+                    &second.y,
+                ) {
+                    self.memory.remember(&self.settings.memory, t);
+                }
+            }
+            self.window.pop_oldest();
+        }
+        self.window.set_capacity(horizon + 1);
+        if horizon != self.settings.horizon {
+            self.warm = None;
+        }
+        self.settings = settings;
         Ok(())
     }
 

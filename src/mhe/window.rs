@@ -50,6 +50,28 @@ impl Window {
         self.newest = Some(self.newest.map_or(0, |k| k + 1));
     }
 
+    /// Drops the oldest node and the input after it, if any.
+    pub fn pop_oldest(&mut self) -> Option<WindowNode> {
+        let node = self.nodes.pop_front();
+        if node.is_some() {
+            self.inputs.pop_front();
+        }
+        node
+    }
+
+    /// Holds at most `capacity` nodes from now on, dropping the oldest beyond it.
+    pub fn set_capacity(&mut self, capacity: usize) {
+        self.capacity = capacity;
+        while self.nodes.len() > capacity {
+            self.pop_oldest();
+        }
+    }
+
+    /// The most nodes the window holds (M + 1).
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
     /// Number of nodes held.
     pub fn len(&self) -> usize {
         self.nodes.len()
