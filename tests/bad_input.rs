@@ -782,6 +782,16 @@ fn unknown_options_and_bad_values_exit_with_2() {
             &["--mhe-horizon", "'0'", "1..=10000"],
         ),
         (
+            "identify",
+            &["--late-horizon", "0"],
+            &["--late-horizon", "'0'", "1..=10000"],
+        ),
+        (
+            "paper_comparison",
+            &["--mhe-late-horizon", "0"],
+            &["--mhe-late-horizon", "'0'", "1..=10000"],
+        ),
+        (
             "paper_comparison",
             &["--mhe-control-pp-lead", "2"],
             &["--mhe-control-pp-lead", "`2` is not a share in [0, 1]"],

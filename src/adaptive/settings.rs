@@ -88,7 +88,7 @@ pub struct AdaptiveSettings {
     pub control_pp_lead_share: f64,
     /// The estimator's window M over the same last share of identification (`None`, as in
     /// older states: `mhe.horizon` throughout); the control phase runs `mhe.horizon`
-    /// (docs/design.md §7.5).
+    /// (docs/design.md §7.1).
     #[serde(default)]
     pub late_horizon: Option<usize>,
     /// The economic MPC. Its input bounds are narrowed to the identification's trust
