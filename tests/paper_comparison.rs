@@ -1,14 +1,16 @@
 //! The paper's comparison, short (docs/design.md §10; issue 7's test): one identification day
 //! from a fixed seed, then one control day of RBC, EXMPC and LBMPC from the same plant
-//! state. Checks the energy ordering and comfort, every field of `summary.json`, the
-//! figures, and the problem instances the run wrote (replay and Ipopt's derivative test).
+//! state. Checks the energy ordering and comfort, every field of `summary.json` (the MPCs'
+//! settings too), the figures, and the problem instances the run wrote (replay and Ipopt's
+//! derivative test).
 
 use std::path::{Path, PathBuf};
 
+use lbmpc::adaptive::{AdaptiveSettings, LATE_HORIZON_DEFAULT};
 use lbmpc::experiment::{
     run_experiment, ExperimentConfig, ExperimentHooks, InstanceDump, Summary, SUMMARY_FILE,
 };
-use lbmpc::mpc::MpcInstance;
+use lbmpc::mpc::{MpcInstance, MpcSettings};
 use lbmpc::nlp::DerivativeTestOrder;
 
 fn out_dir(name: &str) -> PathBuf {
@@ -151,6 +153,21 @@ fn one_day_of_rbc_exmpc_and_lbmpc_after_one_identification_day() {
     ] {
         field(&v, &format!("controllers.lbmpc.{f}"));
     }
+    // Each MPC's settings are recorded, so the run can be repeated from its summary: the
+    // adaptive controller's whole settings for LBMPC, the MPC's for EXMPC.
+    let lb_settings: AdaptiveSettings =
+        serde_json::from_value(field(&v, "controllers.lbmpc.settings").clone()).unwrap();
+    assert_eq!(lb_settings.identification.samples, 288);
+    assert_eq!(lb_settings.late_horizon, Some(LATE_HORIZON_DEFAULT));
+    assert_eq!(lb_settings.mhe.horizon, 24);
+    assert_eq!(
+        lb_settings.mpc.comfort_backoff_k,
+        MpcSettings::LEARNED_COMFORT_BACKOFF_K
+    );
+    let ex_settings: MpcSettings =
+        serde_json::from_value(field(&v, "controllers.exmpc.settings").clone()).unwrap();
+    assert_eq!(ex_settings.horizon, MpcSettings::default().horizon);
+    assert!(v["controllers"]["rbc"].get("settings").is_none());
     let by_h = field(&v, "identification.prediction_rmse_k.by_horizon");
     assert_eq!(by_h.as_array().map(Vec::len), Some(48));
     let savings = field(&v, "savings_vs_rbc_pct.lbmpc.total")

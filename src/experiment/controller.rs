@@ -95,6 +95,11 @@ pub trait SupervisoryController {
     fn defence_counts(&self) -> Option<crate::mhe::DefenceCounts> {
         None
     }
+    /// The settings it runs with, for `summary.json`, so that a run can be repeated from
+    /// its summary (`None` for the rules, whose only settings are their kind).
+    fn settings_json(&self) -> Option<serde_json::Value> {
+        None
+    }
 }
 
 /// A rule-based baseline (docs/design.md §9) as a supervisory controller: it reads the

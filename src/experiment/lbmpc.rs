@@ -376,6 +376,12 @@ impl SupervisoryController for LbmpcController {
         self.ctl.mpc_settings().horizon
     }
 
+    /// The adaptive controller's whole settings: model form, the MHE's weights and windows
+    /// by phase, the MPC's and the back-off rule.
+    fn settings_json(&self) -> Option<serde_json::Value> {
+        serde_json::to_value(self.ctl.settings()).ok()
+    }
+
     fn decide(&mut self, ctx: &SampleContext<'_>) -> Result<Decision, ControllerError> {
         let view = &ctx.forecast;
         let sample = bms_sample(ctx.measurement, view);

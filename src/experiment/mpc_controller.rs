@@ -112,6 +112,10 @@ impl SupervisoryController for ExmpcController {
         self.mpc.settings().horizon
     }
 
+    fn settings_json(&self) -> Option<serde_json::Value> {
+        serde_json::to_value(self.mpc.settings()).ok()
+    }
+
     fn decide(&mut self, ctx: &SampleContext<'_>) -> Result<Decision, ControllerError> {
         let forecast = ctx.forecast.plant_mpc_forecast();
         let input = MpcInput {

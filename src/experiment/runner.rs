@@ -325,10 +325,11 @@ impl ControlRun<'_> {
             injected: injector.map(|f| f.counts().clone()).unwrap_or_default(),
             defences,
         });
-        Ok((
-            m.summary(dt_s, clock.elapsed().as_secs_f64(), csv_name),
-            report,
-        ))
+        let summary = ControllerSummary {
+            settings: controller.settings_json(),
+            ..m.summary(dt_s, clock.elapsed().as_secs_f64(), csv_name)
+        };
+        Ok((summary, report))
     }
 }
 
@@ -360,6 +361,7 @@ impl Meters {
             wall_s,
             csv,
             daily: self.daily,
+            settings: None,
         }
     }
 }

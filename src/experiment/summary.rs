@@ -96,6 +96,11 @@ pub struct ControllerSummary {
     /// hours (where an MPC's excess lies: nights and weekends, or the working day).
     #[serde(default)]
     pub daily: Vec<DayEnergy>,
+    /// The settings the controller ran with (`AdaptiveSettings` for LBMPC, `MpcSettings`
+    /// for EXMPC; absent for the rules and in older summaries), so that a run can be
+    /// repeated from its summary.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub settings: Option<serde_json::Value>,
 }
 
 /// One day's coil energy (cooling plus reheat), kWh.
