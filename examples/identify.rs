@@ -167,7 +167,7 @@ struct Cli {
     #[arg(long, value_name = "W", default_value_t = CONTROL_PP_CAPACITANCE, value_parser = finite, allow_negative_numbers = true)]
     control_pp_c: f64,
     /// The MHE window M over that last share of identification, as the adaptive
-    /// controller's `late_horizon` (docs/design.md §7.5; give --horizon's value to keep one
+    /// controller's `late_horizon` (docs/design.md §7.1; give --horizon's value to keep one
     /// window throughout).
     #[arg(long, value_name = "N", default_value_t = LATE_HORIZON_DEFAULT as u64, value_parser = clap::value_parser!(u64).range(1..=10_000))]
     late_horizon: u64,

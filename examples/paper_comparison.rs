@@ -245,7 +245,7 @@ struct Args {
     #[arg(long, value_name = "M", value_parser = clap::value_parser!(u64).range(1..=10_000))]
     mhe_horizon: Option<u64>,
     /// The MHE's window over the last --mhe-control-pp-lead of identification, samples
-    /// (default 48, 4 h; the control phase runs --mhe-horizon; docs/design.md §7.5; give
+    /// (default 48, 4 h; the control phase runs --mhe-horizon; docs/design.md §7.1; give
     /// --mhe-horizon's value to keep one window throughout).
     #[arg(long, value_name = "M", default_value_t = LATE_HORIZON_DEFAULT as u64, value_parser = clap::value_parser!(u64).range(1..=10_000))]
     mhe_late_horizon: u64,

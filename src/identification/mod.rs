@@ -99,7 +99,7 @@ pub struct IdentificationConfig {
     /// the estimator's own throughout.
     pub late_pp: Option<(usize, GroupValues)>,
     /// From sample k on, the MHE's window becomes M intervals (`(k, M)`; the adaptive
-    /// controller's `late_horizon` from `control_pp_from()`, docs/design.md §7.5); `None`:
+    /// controller's `late_horizon` from `control_pp_from()`, docs/design.md §7.1); `None`:
     /// the estimator's own throughout.
     pub late_horizon: Option<(usize, usize)>,
 }

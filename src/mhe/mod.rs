@@ -238,7 +238,7 @@ impl MovingHorizonEstimator {
     }
 
     /// Changes the window to `horizon` intervals from the next sample on (docs/design.md
-    /// §7.5, the identification's late window). A longer window fills over the next
+    /// §7.6; the identification's late window, §7.1). A longer window fills over the next
     /// samples, as at the start; a shorter one drops its oldest samples now, their
     /// transitions going into the memory as if they had slid out, and the next solve
     /// starts cold. The arrival cost's x̄ comes from the previous window as always.
@@ -249,18 +249,7 @@ impl MovingHorizonEstimator {
         };
         settings.validate()?;
         while self.window.len() > horizon + 1 {
-            if self.settings.memory.is_on() && self.window.len() >= 2 {
-                let (first, second) = (self.window.node(0), self.window.node(1));
-                if let Some(t) = Transition::from_samples(
-                    &self.model,
-                    &first.y,
-                    &first.d,
-                    self.window.input(0),
-                    &second.y,
-                ) {
-                    self.memory.remember(&self.settings.memory, t);
-                }
-            }
+            self.remember_oldest_transition();
             self.window.pop_oldest();
         }
         self.window.set_capacity(horizon + 1);
@@ -269,6 +258,24 @@ impl MovingHorizonEstimator {
         }
         self.settings = settings;
         Ok(())
+    }
+
+    /// Puts the window's oldest transition (node 0 to node 1) into the memory, if the memory
+    /// is on and the transition complete: it is about to leave the window.
+    fn remember_oldest_transition(&mut self) {
+        if !self.settings.memory.is_on() || self.window.len() < 2 {
+            return;
+        }
+        let (first, second) = (self.window.node(0), self.window.node(1));
+        if let Some(t) = Transition::from_samples(
+            &self.model,
+            &first.y,
+            &first.d,
+            self.window.input(0),
+            &second.y,
+        ) {
+            self.memory.remember(&self.settings.memory, t);
+        }
     }
 
     /// The current parameter estimate p̂.
@@ -371,17 +378,8 @@ impl MovingHorizonEstimator {
             .gate(&defs, &mut y_eff, predicted_y.as_deref(), n);
         let y = y_eff.as_slice();
         // The transition about to leave a full window goes into the memory.
-        if self.settings.memory.is_on() && self.window.len() == self.settings.horizon + 1 {
-            let (first, second) = (self.window.node(0), self.window.node(1));
-            if let Some(t) = Transition::from_samples(
-                &self.model,
-                &first.y,
-                &first.d,
-                self.window.input(0),
-                &second.y,
-            ) {
-                self.memory.remember(&self.settings.memory, t);
-            }
+        if self.window.len() == self.settings.horizon + 1 {
+            self.remember_oldest_transition();
         }
         self.window.push(
             WindowNode {
